@@ -1,0 +1,223 @@
+#pragma once
+/// @file panda.hpp
+/// The reference arm: Franka Emika Panda kinematics (modified DH), limits, collision spheres and a parallel-jaw
+/// hand, from ../shared/reference/panda.md. Links: 0 base (link0), 1..7 link1..link7, 8 hand, 9 left finger,
+/// 10 right finger. The tool frame is the TCP between the finger pads, 0.1034 m along the hand z axis.
+///
+/// Thread safety: const members are safe from several threads; set_finger_opening / set_base are not.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <span>
+
+#include "nodtamp/robot/robot_concept.hpp"
+
+namespace nodtamp::robot {
+
+class PandaArm {
+ public:
+  using Configuration = Eigen::Matrix<double, 7, 1>;
+  static constexpr int kDof = 7;
+  static constexpr int kNumLinks = 11;
+  enum LinkIndex : int { kLink0 = 0, kLink7 = 7, kHand = 8, kLeftFinger = 9, kRightFinger = 10 };
+  static constexpr double kMaxFingerOpening = 0.08;  ///< each finger travels 0 to 0.04 m
+  static constexpr double kFlangeOffset = 0.107;     ///< flange along link7 z
+  static constexpr double kTcpOffset = 0.1034;       ///< TCP along hand z
+  static constexpr double kFingerJointOffset = 0.0584;  ///< finger joint along hand z
+  static constexpr int kNumSpheres = 59;
+
+  /// world_T_base places link0 in the world; finger_opening is the gap between the fingers, in [0, 0.08] m.
+  explicit PandaArm(const se3::Pose& world_T_base = se3::Pose::Identity(), double finger_opening = kMaxFingerOpening) {
+    set_base(world_T_base);
+    set_finger_opening(finger_opening);
+  }
+
+  void set_base(const se3::Pose& world_T_base) {
+    se3::require_pose(world_T_base, "PandaArm base pose");
+    world_T_base_ = world_T_base;
+  }
+  const se3::Pose& base() const { return world_T_base_; }
+
+  void set_finger_opening(double opening) {
+    if (!std::isfinite(opening) || opening < 0.0 || opening > kMaxFingerOpening)
+      detail::fail("PandaArm finger opening must lie in [0, 0.08] m");
+    finger_opening_ = opening;
+  }
+  double finger_opening() const { return finger_opening_; }
+
+  int dof() const { return kDof; }
+  int num_links() const { return kNumLinks; }
+
+  static Configuration lower_limits() {
+    Configuration q;
+    q << -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973;
+    return q;
+  }
+  static Configuration upper_limits() {
+    Configuration q;
+    q << 2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973;
+    return q;
+  }
+  /// The common "ready" configuration [0, -0.785, 0, -2.356, 0, 1.571, 0.785].
+  static Configuration ready() {
+    Configuration q;
+    q << 0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785;
+    return q;
+  }
+
+  /// world_T_link for the 11 links (base, link1..7, hand, left finger, right finger).
+  void link_poses(const Configuration& q, std::span<se3::Pose> world_T_links) const {
+    if (world_T_links.size() < static_cast<std::size_t>(kNumLinks)) detail::fail("link_poses needs room for 11 poses");
+    Eigen::Matrix4d T = world_T_base_.matrix();
+    world_T_links[0].matrix() = T;
+    for (int i = 0; i < kDof; ++i) {
+      T = T * joint_transform(i, q[i]);
+      world_T_links[i + 1].matrix() = T;
+    }
+    const Eigen::Matrix4d world_T_hand = T * flange_T_hand();
+    world_T_links[kHand].matrix() = world_T_hand;
+    Eigen::Matrix4d hand_T_finger = Eigen::Matrix4d::Identity();
+    hand_T_finger(2, 3) = kFingerJointOffset;
+    hand_T_finger(1, 3) = 0.5 * finger_opening_;
+    world_T_links[kLeftFinger].matrix() = world_T_hand * hand_T_finger;
+    hand_T_finger(1, 3) = -0.5 * finger_opening_;
+    world_T_links[kRightFinger].matrix() = world_T_hand * hand_T_finger;
+  }
+
+  /// world_T_flange: link7 moved 0.107 m along its z axis.
+  se3::Pose flange_pose(const Configuration& q) const {
+    Eigen::Matrix4d T = world_T_base_.matrix();
+    for (int i = 0; i < kDof; ++i) T = T * joint_transform(i, q[i]);
+    Eigen::Matrix4d link7_T_flange = Eigen::Matrix4d::Identity();
+    link7_T_flange(2, 3) = kFlangeOffset;
+    se3::Pose out;
+    out.matrix() = T * link7_T_flange;
+    return out;
+  }
+
+  /// world_T_hand = world_T_flange * Rot_z(-pi/4).
+  se3::Pose hand_pose(const Configuration& q) const {
+    Eigen::Matrix4d T = world_T_base_.matrix();
+    for (int i = 0; i < kDof; ++i) T = T * joint_transform(i, q[i]);
+    se3::Pose out;
+    out.matrix() = T * flange_T_hand();
+    return out;
+  }
+
+  /// world_T_tool (the TCP): world_T_hand * Trans_z(0.1034).
+  se3::Pose tool_pose(const Configuration& q) const {
+    se3::Pose out = hand_pose(q);
+    out.translation() += kTcpOffset * out.linear().col(2);
+    return out;
+  }
+
+  /// Pose of the TCP in the hand frame (constant).
+  static se3::Pose hand_T_tool() {
+    se3::Pose T = se3::Pose::Identity();
+    T.translation() = Eigen::Vector3d(0.0, 0.0, kTcpOffset);
+    return T;
+  }
+
+  /// Geometric Jacobian of the TCP in the world frame, rows [v; omega].
+  Eigen::Matrix<double, 6, 7> tool_jacobian(const Configuration& q) const {
+    std::array<Eigen::Matrix4d, kDof> frames;
+    Eigen::Matrix4d T = world_T_base_.matrix();
+    for (int i = 0; i < kDof; ++i) {
+      T = T * joint_transform(i, q[i]);
+      frames[i] = T;
+    }
+    const Eigen::Matrix4d world_T_hand = T * flange_T_hand();
+    const Eigen::Vector3d p_tool = world_T_hand.block<3, 1>(0, 3) + kTcpOffset * world_T_hand.block<3, 1>(0, 2);
+    Eigen::Matrix<double, 6, 7> J;
+    for (int i = 0; i < kDof; ++i) {
+      const Eigen::Vector3d z = frames[i].block<3, 1>(0, 2);
+      const Eigen::Vector3d o = frames[i].block<3, 1>(0, 3);
+      J.block<3, 1>(0, i) = z.cross(p_tool - o);
+      J.block<3, 1>(3, i) = z;
+    }
+    return J;
+  }
+
+  Configuration random_configuration(Rng& rng) const { return uniform_in_limits(lower_limits(), upper_limits(), rng); }
+
+  /// The 59 collision spheres of panda.md, each in its link's frame.
+  std::span<const LinkSphere> collision_spheres() const { return spheres(); }
+
+  /// Self-collision pairs that are never checked: links within two joints of each other along the chain, the hand
+  /// and fingers against each other and against link6/link7 (they touch by construction).
+  bool self_collision_excluded(int a, int b) const {
+    if (a > b) std::swap(a, b);
+    if (a == b) return true;
+    if (b <= kLink7) return b - a <= 2;  // neighbouring arm links share a joint housing
+    if (a >= kHand) return true;         // hand and fingers
+    return a >= 5;                       // link5, link6, link7 against the hand and fingers
+  }
+
+  /// Modified DH: Rot_x(alpha_i) Trans_x(a_i) Rot_z(q_i) Trans_z(d_i).
+  static Eigen::Matrix4d joint_transform(int i, double qi) {
+    static constexpr std::array<double, 7> a = {0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088};
+    static constexpr std::array<double, 7> d = {0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0};
+    // alpha is 0 or +-pi/2: store exact cosines and sines so that no 6e-17 noise enters.
+    static constexpr std::array<double, 7> ca = {1, 0, 0, 0, 0, 0, 0};
+    static constexpr std::array<double, 7> sa = {0, -1, 1, 1, -1, 1, 1};
+    const double cq = std::cos(qi), sq = std::sin(qi);
+    Eigen::Matrix4d T;
+    T << cq, -sq, 0.0, a[i],                          //
+        sq * ca[i], cq * ca[i], -sa[i], -sa[i] * d[i],  //
+        sq * sa[i], cq * sa[i], ca[i], ca[i] * d[i],    //
+        0.0, 0.0, 0.0, 1.0;
+    return T;
+  }
+
+  /// link7_T_hand = Trans_z(0.107) Rot_z(-pi/4).
+  static Eigen::Matrix4d flange_T_hand() {
+    const double c = std::cos(-std::numbers::pi / 4.0), s = std::sin(-std::numbers::pi / 4.0);
+    Eigen::Matrix4d T;
+    T << c, -s, 0, 0, s, c, 0, 0, 0, 0, 1, kFlangeOffset, 0, 0, 0, 1;
+    return T;
+  }
+
+ private:
+  static std::span<const LinkSphere> spheres() {
+    static const std::array<LinkSphere, kNumSpheres> table = [] {
+      struct Row { int link; double x, y, z, r; };
+      constexpr Row rows[kNumSpheres] = {
+          {0, 0, 0, 0.05, 0.08},
+          {1, 0, -0.08, 0, 0.06}, {1, 0, -0.03, 0, 0.06}, {1, 0, 0, -0.12, 0.06}, {1, 0, 0, -0.17, 0.06},
+          {2, 0, 0, 0.03, 0.06}, {2, 0, 0, 0.08, 0.06}, {2, 0, -0.12, 0, 0.06}, {2, 0, -0.17, 0, 0.06},
+          {3, 0, 0, -0.1, 0.06}, {3, 0, 0, -0.06, 0.05}, {3, 0.08, 0.06, 0, 0.055}, {3, 0.08, 0.02, 0, 0.055},
+          {4, -0.08, 0.095, 0, 0.06}, {4, 0, 0, 0.02, 0.055}, {4, 0, 0, 0.06, 0.055}, {4, -0.08, 0.06, 0, 0.055},
+          {5, 0, 0.055, 0, 0.06}, {5, 0, 0.075, 0, 0.06}, {5, 0, 0, -0.22, 0.06}, {5, 0, 0.05, -0.18, 0.05},
+          {5, 0.01, 0.08, -0.14, 0.025}, {5, 0.01, 0.085, -0.11, 0.025}, {5, 0.01, 0.09, -0.08, 0.025},
+          {5, 0.01, 0.095, -0.05, 0.025}, {5, -0.01, 0.08, -0.14, 0.025}, {5, -0.01, 0.085, -0.11, 0.025},
+          {5, -0.01, 0.09, -0.08, 0.025}, {5, -0.01, 0.095, -0.05, 0.025},
+          {6, 0, 0, 0, 0.05}, {6, 0.08, -0.01, 0, 0.05}, {6, 0.08, 0.035, 0, 0.052},
+          {7, 0, 0, 0.07, 0.05}, {7, 0.02, 0.04, 0.08, 0.025}, {7, 0.04, 0.02, 0.08, 0.025},
+          {7, 0.04, 0.06, 0.085, 0.02}, {7, 0.06, 0.04, 0.085, 0.02},
+          {8, 0, -0.075, 0.01, 0.028}, {8, 0, -0.045, 0.01, 0.028}, {8, 0, -0.015, 0.01, 0.028},
+          {8, 0, 0.015, 0.01, 0.028}, {8, 0, 0.045, 0.01, 0.028}, {8, 0, 0.075, 0.01, 0.028},
+          {8, 0, -0.075, 0.03, 0.026}, {8, 0, -0.045, 0.03, 0.026}, {8, 0, -0.015, 0.03, 0.026},
+          {8, 0, 0.015, 0.03, 0.026}, {8, 0, 0.045, 0.03, 0.026}, {8, 0, 0.075, 0.03, 0.026},
+          {8, 0, -0.075, 0.05, 0.024}, {8, 0, -0.045, 0.05, 0.024}, {8, 0, -0.015, 0.05, 0.024},
+          {8, 0, 0.015, 0.05, 0.024}, {8, 0, 0.045, 0.05, 0.024}, {8, 0, 0.075, 0.05, 0.024},
+          {9, 0, 0.015, 0.022, 0.012}, {9, 0, 0.008, 0.044, 0.012},
+          {10, 0, -0.015, 0.022, 0.012}, {10, 0, -0.008, 0.044, 0.012}};
+      std::array<LinkSphere, kNumSpheres> out{};
+      for (int i = 0; i < kNumSpheres; ++i)
+        out[i] = LinkSphere{rows[i].link, Eigen::Vector3d(rows[i].x, rows[i].y, rows[i].z), rows[i].r};
+      return out;
+    }();
+    return table;
+  }
+
+  se3::Pose world_T_base_ = se3::Pose::Identity();
+  double finger_opening_ = kMaxFingerOpening;
+};
+
+static_assert(Robot<PandaArm>);
+static_assert(SphereRobot<PandaArm>);
+
+}  // namespace nodtamp::robot

@@ -1,0 +1,89 @@
+#pragma once
+/// @file robot_concept.hpp
+/// What a robot type must provide for nodtamp's IK, motion planner and policy.
+///
+/// Thread safety: every requirement is a const member function; a robot object that is not modified may be used
+/// from several threads at once (the planners do so).
+
+#include <Eigen/Core>
+#include <concepts>
+#include <cstdint>
+#include <random>
+#include <span>
+#include <string>
+
+#include "nodtamp/common.hpp"
+#include "nodtamp/se3/se3.hpp"
+
+namespace nodtamp {
+
+namespace robot {
+
+/// A sphere rigidly attached to one link of a robot, in that link's frame.
+struct LinkSphere {
+  int link = 0;                                      ///< index into link_poses()
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< link_p_center
+  double radius = 0.0;                               ///< metres, > 0
+};
+
+template <class R>
+concept Robot = requires(const R& robot, const typename R::Configuration& q, Rng& rng, std::span<se3::Pose> world_T_links) {
+  // Joint configuration: an Eigen column vector of doubles (fixed-size where the dof is fixed, for speed).
+  typename R::Configuration;
+  requires std::same_as<typename R::Configuration::Scalar, double>;
+  requires R::Configuration::ColsAtCompileTime == 1;
+  // Number of joints; every Configuration passed in has this size.
+  { robot.dof() } -> std::convertible_to<int>;
+  // Joint limits, q_min <= q <= q_max elementwise.
+  { robot.lower_limits() } -> std::convertible_to<typename R::Configuration>;
+  { robot.upper_limits() } -> std::convertible_to<typename R::Configuration>;
+  // Number of link frames reported by link_poses (the base first).
+  { robot.num_links() } -> std::convertible_to<int>;
+  // Forward kinematics of every link: writes world_T_link for each of num_links() links.
+  { robot.link_poses(q, world_T_links) } -> std::same_as<void>;
+  // Forward kinematics of the tool frame (the frame that skills and IK targets refer to): world_T_tool.
+  { robot.tool_pose(q) } -> std::same_as<se3::Pose>;
+  // Geometric tool Jacobian in the world frame, rows [linear velocity of the tool origin; angular velocity]:
+  // d/dt [p, R] = J(q) dq/dt, with dR/dt = hat(omega) R.
+  { robot.tool_jacobian(q) } -> std::convertible_to<Eigen::Matrix<double, 6, Eigen::Dynamic>>;
+  // A configuration drawn uniformly within the joint limits.
+  { robot.random_configuration(rng) } -> std::convertible_to<typename R::Configuration>;
+};
+
+/// A robot whose collision model is a set of spheres on its links (what the point-cloud checker uses).
+template <class R>
+concept SphereRobot = Robot<R> && requires(const R& robot, int link_a, int link_b) {
+  // The collision spheres, each in its link's frame; the span stays valid as long as the robot.
+  { robot.collision_spheres() } -> std::convertible_to<std::span<const LinkSphere>>;
+  // True when links a and b never need a self-collision check (adjacent links, or links that cannot meet).
+  { robot.self_collision_excluded(link_a, link_b) } -> std::convertible_to<bool>;
+};
+
+/// Throws InvalidArgument unless q has the robot's size, is finite and lies within its limits (+- tolerance).
+template <Robot R>
+void require_configuration(const R& robot, const typename R::Configuration& q, const char* name,
+                           double tolerance = 1e-9) {
+  if (q.size() != robot.dof())
+    detail::fail(std::string(name) + " has " + std::to_string(q.size()) + " joints, the robot has " +
+                 std::to_string(robot.dof()));
+  detail::require_finite(q, name);
+  const auto lo = robot.lower_limits();
+  const auto hi = robot.upper_limits();
+  for (int i = 0; i < robot.dof(); ++i) {
+    if (q[i] < lo[i] - tolerance || q[i] > hi[i] + tolerance)
+      detail::fail(std::string(name) + " joint " + std::to_string(i) + " = " + std::to_string(q[i]) +
+                   " is outside its limits [" + std::to_string(lo[i]) + ", " + std::to_string(hi[i]) + "]");
+  }
+}
+
+/// Uniform sample within box limits; helper for Robot implementations.
+template <class Configuration>
+Configuration uniform_in_limits(const Configuration& lo, const Configuration& hi, Rng& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Configuration q = lo;
+  for (Eigen::Index i = 0; i < lo.size(); ++i) q[i] = lo[i] + (hi[i] - lo[i]) * u(rng);
+  return q;
+}
+
+}  // namespace robot
+}  // namespace nodtamp
