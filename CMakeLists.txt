@@ -39,7 +39,9 @@ install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/nodtamp OPTIONAL)
 # Flags for our own targets only (the INTERFACE target imposes nothing on consumers).
 add_library(nodtamp_project_flags INTERFACE)
 target_compile_options(nodtamp_project_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
-  $<$<BOOL:${NODTAMP_WARNINGS_AS_ERRORS}>:-Werror>)
+  $<$<BOOL:${NODTAMP_WARNINGS_AS_ERRORS}>:-Werror>
+  # GCC 12 reports Eigen's dynamic storage inside aggregates as maybe-uninitialized (a known false positive).
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(NODTAMP_SANITIZE)
   target_compile_options(nodtamp_project_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(nodtamp_project_flags INTERFACE -fsanitize=address,undefined)

@@ -59,7 +59,13 @@ inline Tangent log(const Pose& T) {
 }
 
 /// inverse(T) * T = I, with inverse(T) = [R^T, -R^T t].
-inline Pose inverse(const Pose& T) { return make_pose(T.linear().transpose(), -T.linear().transpose() * T.translation()); }
+inline Pose inverse(const Pose& T) {
+  Pose out = Pose::Identity();
+  out.linear() = T.linear().transpose();
+  const Vector3 t = out.linear() * T.translation();
+  out.translation() = -t;
+  return out;
+}
 
 /// Adjoint: T exp(xi) T^-1 = exp(Ad(T) xi), Ad(T) = [R, hat(t) R; 0, R].
 inline Matrix6 adjoint(const Pose& T) {

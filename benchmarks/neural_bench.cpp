@@ -1,0 +1,150 @@
+// Neural descriptor field benchmarks, for the small (Z = H = 32) and the full-size (Z = H = 256) widths: encode
+// (1000 points), descriptors (+ gradient, + Jacobian) for 500 queries, and NDF-OPTIMIZE with the neural field:
+// one warm-started Levenberg-Marquardt iteration, a warm start run to convergence, and a cold optimization
+// (500 queries, 10 random starts; LM, and L-BFGS for comparison on the small width).
+// The full size runs when its oracle files are present: $NODTAMP_NDF_FULL_DIR, else
+// $NODTAMP_SHARED_REFERENCE_DIR/ndf-oracle/full, else ../shared/reference/ndf-oracle/full next to the source tree.
+// (A path argument is not possible: benchmark_main rejects unknown arguments.)
+//
+// The optimization benchmarks decode the oracle's synthetic latent z_probe (0.5 N(0, 1)) at the mug's centre: the
+// random-init encoder's latent is ~1e-4, which would make the cost flat and the iteration counts meaningless.
+#include <benchmark/benchmark.h>
+#include <nodtamp/descriptor/neural/ndf_field.hpp>
+#include <nodtamp/descriptor/query_points.hpp>
+#include <nodtamp/optimize/ndf_optimize.hpp>
+#include <nodtamp/se3/se3.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nodtamp::descriptor::Features;
+using nodtamp::descriptor::Points;
+using nodtamp::descriptor::neural::NdfField;
+
+const fs::path kSourceDir = fs::path(__FILE__).parent_path().parent_path();
+
+fs::path variant_dir(const std::string& variant) {
+  if (variant == "full") {
+    if (const char* env = std::getenv("NODTAMP_NDF_FULL_DIR"); env && *env) return env;
+    if (const char* env = std::getenv("NODTAMP_SHARED_REFERENCE_DIR"); env && *env)
+      return fs::path(env) / "ndf-oracle" / "full";
+    return kSourceDir / ".." / "shared" / "reference" / "ndf-oracle" / "full";
+  }
+  return kSourceDir / "tests" / "data" / "ndf" / variant;
+}
+
+struct Fixture {
+  std::unique_ptr<NdfField> field;
+  Points cloud, queries;
+  Eigen::MatrixXf z_probe;
+  Eigen::Vector3d center;
+};
+
+Fixture load(const std::string& variant) {
+  const fs::path dir = variant_dir(variant);
+  const auto io = nodtamp::io::SafetensorsFile::read(dir / "io.safetensors");
+  Fixture f;
+  f.field = std::make_unique<NdfField>(NdfField::load(dir / "weights.safetensors"));
+  f.cloud = io.matrix<double>("points", 1000, 3).transpose();
+  f.queries = io.matrix<double>("queries", 500, 3).transpose();
+  f.z_probe = io.matrix<float>("z_probe", f.field->network().weights().latent_dim, 3);
+  f.center = f.cloud.rowwise().mean();
+  return f;
+}
+
+void encode(benchmark::State& state, const std::string& variant) {
+  const Fixture f = load(variant);
+  for (auto _ : state) benchmark::DoNotOptimize(f.field->encode(f.cloud));
+  state.counters["points"] = static_cast<double>(f.cloud.cols());
+}
+
+void descriptors(benchmark::State& state, const std::string& variant, bool with_gradient) {
+  const Fixture f = load(variant);
+  const auto shape = f.field->encode(f.cloud);
+  NdfField::Workspace ws;
+  Features features;
+  Points grad;
+  const Features upstream = Features::Ones(f.field->feature_dim(), f.queries.cols());
+  for (auto _ : state) {
+    f.field->forward(shape, f.queries, features, ws);
+    if (with_gradient) f.field->backward(shape, ws, upstream, grad);
+    benchmark::DoNotOptimize(features.data());
+    benchmark::DoNotOptimize(grad.data());
+  }
+  state.counters["queries"] = static_cast<double>(f.queries.cols());
+  state.counters["D"] = static_cast<double>(f.field->feature_dim());
+}
+
+void jacobian(benchmark::State& state, const std::string& variant) {
+  const Fixture f = load(variant);
+  const auto shape = f.field->shape_from_latent(f.z_probe, f.center);
+  NdfField::Workspace ws;
+  Features features;
+  for (auto _ : state) {
+    f.field->forward(shape, f.queries, features, ws);
+    benchmark::DoNotOptimize(f.field->jacobian(ws).data());
+  }
+  state.counters["queries"] = static_cast<double>(f.queries.cols());
+}
+
+/// kind: 0 = one warm-started LM iteration, 1 = warm start to convergence, 2 = cold (10 starts), 3 = cold L-BFGS.
+void optimization(benchmark::State& state, const std::string& variant, int kind) {
+  const Fixture f = load(variant);
+  const double rms = std::sqrt((f.cloud.colwise() - f.center).colwise().squaredNorm().mean());
+  const auto shape = f.field->shape_from_latent(f.z_probe, f.center, rms);
+  const Points X = nodtamp::descriptor::box_query_points(Eigen::Vector3d::Constant(0.04), 500, 21);
+  nodtamp::Rng rng(1);
+  // T*: a random orientation with the gripper origin at a cloud point; the warm start 1 cm / ~6 deg away.
+  const nodtamp::se3::Pose T_star = nodtamp::se3::make_pose(nodtamp::so3::random_rotation(rng), f.cloud.col(17));
+  nodtamp::se3::Tangent xi;
+  xi << 0.006, -0.006, 0.005, 0.06, 0.05, -0.06;
+  const nodtamp::se3::Pose warm = T_star * nodtamp::se3::exp(xi);
+  const Features z = nodtamp::descriptor::features_at(*f.field, shape, X, T_star);
+  nodtamp::optimize::OptimizeSettings settings;
+  settings.time_limit_s = 60.0;  // measure the work, not the default 1 s budget
+  if (kind == 0) settings.max_iterations = 1;
+  if (kind == 3) settings.method = nodtamp::optimize::Method::kLbfgs;
+  nodtamp::optimize::OptimizeResult r;
+  std::uint64_t seed = 0;
+  for (auto _ : state) {
+    settings.seed = seed++;
+    r = kind <= 1 ? nodtamp::optimize::optimize(*f.field, shape, X, z, settings, warm)
+                  : nodtamp::optimize::optimize(*f.field, shape, X, z, settings);
+    benchmark::DoNotOptimize(r.world_T_local.data());
+  }
+  const auto d = nodtamp::se3::distance(r.world_T_local, T_star);
+  state.counters["iterations"] = r.iterations;
+  state.counters["query_evals"] = static_cast<double>(r.query_evaluations);
+  state.counters["err_mm"] = 1e3 * d.translation;
+  state.counters["err_deg"] = d.rotation * 180.0 / 3.14159265358979323846;
+}
+
+const bool registered = [] {
+  for (const std::string variant : {"small", "full"}) {
+    if (!fs::exists(variant_dir(variant) / "weights.safetensors")) continue;
+    benchmark::RegisterBenchmark(("BM_NdfEncode1000/" + variant).c_str(), encode, variant)->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_NdfDescriptors500/" + variant).c_str(), descriptors, variant, false)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_NdfDescriptorsAndGradient500/" + variant).c_str(), descriptors, variant, true)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_NdfDescriptorsAndJacobian500/" + variant).c_str(), jacobian, variant)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmOneIteration500/" + variant).c_str(), optimization, variant, 0)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmToConvergence500/" + variant).c_str(), optimization, variant, 1)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_NdfOptimizeCold500x10/" + variant).c_str(), optimization, variant, 2)
+        ->Unit(benchmark::kMillisecond);
+    if (variant == "small")
+      benchmark::RegisterBenchmark(("BM_NdfOptimizeColdLbfgs500x10/" + variant).c_str(), optimization, variant, 3)
+          ->Unit(benchmark::kMillisecond);
+  }
+  return true;
+}();
+
+}  // namespace

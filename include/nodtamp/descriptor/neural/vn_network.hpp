@@ -1,0 +1,386 @@
+#pragma once
+/// @file vn_network.hpp
+/// The original Neural Descriptor Field network (Simeonov et al., ndf_robot `VNNOccNet`, model_type pointnet),
+/// re-implemented in float32: a Vector-Neuron PointNet encoder (VNN_ResnetPointnet, kNN graph features with the
+/// cross term, k = 20) that maps a centred cloud to a latent of Z 3-vectors, and an occupancy decoder
+/// (DecoderInner) whose concatenated activations are the descriptor. The layers, parameter names and equations
+/// follow reference/ndf-oracle/*/MANIFEST.md exactly; widths are read from the weights.
+///
+/// Equivariance: encode(R P) = R encode(P) for a rotation R (VN layers commute with rotations), and the decoder
+/// input a0(p) = [|p|^2, <p, z_n>, <z_n, z_dir_n>] is invariant under (p, z) -> (R p, R z).
+///
+/// Layout used here: a VN feature of C channels over L vectors is a C x 3L matrix whose column 3l + k is
+/// coordinate k of vector l (one VNLinear is then one matrix product W * X).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <nodtamp/common.hpp>
+#include <nodtamp/io/safetensors.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <numeric>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace nodtamp::descriptor::neural {
+
+using MatrixXf = Eigen::MatrixXf;
+using VectorXf = Eigen::VectorXf;
+
+/// Negative slope of the VN leaky ReLUs and of the decoder's final leaky ReLU.
+inline constexpr float kLeakySlope = 0.2f;
+/// Epsilon of the VN leaky ReLU denominator (<d, d> + EPS).
+inline constexpr float kVnEps = 1e-6f;
+/// Neighbours per point in the encoder's graph features (the point itself included).
+inline constexpr int kNeighbours = 20;
+/// The network multiplies centred point clouds and queries by this before encoding and decoding.
+inline constexpr float kInputScale = 10.0f;
+/// Number of VN resnet blocks in the encoder and of ResnetBlockFC blocks in the decoder.
+inline constexpr int kEncoderBlocks = 5;
+inline constexpr int kDecoderBlocks = 5;
+
+/// One encoder VNResnetBlockFC(2C -> C, size_h = C): out = shortcut x + fc_1 actvn_1(fc_0 actvn_0(x)).
+struct VnResnetBlockWeights {
+  MatrixXf actvn_0_dir;  // [2C, 2C]
+  MatrixXf fc_0;         // [C, 2C]
+  MatrixXf actvn_1_dir;  // [C, C]
+  MatrixXf fc_1;         // [C, C]
+  MatrixXf shortcut;     // [C, 2C]
+};
+
+/// One decoder ResnetBlockFC(H): out = x + fc_1(relu(fc_0(relu(x)))).
+struct DecoderBlockWeights {
+  MatrixXf fc_0;  // [H, H]
+  VectorXf fc_0_bias;
+  MatrixXf fc_1;  // [H, H]
+  VectorXf fc_1_bias;
+};
+
+/// All parameters of VNNOccNet (pointnet encoder), as stored in its PyTorch state dict.
+struct NdfWeights {
+  int encoder_hidden = 0;  // C (128 in the published model)
+  int latent_dim = 0;      // Z (256 published)
+  int decoder_hidden = 0;  // H (256 published)
+
+  MatrixXf conv_pos_feat;  // [C, 3]
+  MatrixXf conv_pos_dir;   // [C, 3]
+  MatrixXf fc_pos;         // [2C, C]
+  std::array<VnResnetBlockWeights, kEncoderBlocks> blocks;
+  MatrixXf actvn_c_dir;  // [C, C]
+  MatrixXf fc_c;         // [Z, C]
+
+  MatrixXf z_in;       // [Z, Z]
+  MatrixXf fc_in;      // [H, 1 + 2Z]
+  VectorXf fc_in_bias;  // [H]
+  std::array<DecoderBlockWeights, kDecoderBlocks> decoder_blocks;
+  Eigen::RowVectorXf fc_out;  // [1, H]
+  float fc_out_bias = 0.0f;
+
+  /// Descriptor length D = (1 + 2Z) + 6H (acts = 'all').
+  Eigen::Index descriptor_dim() const { return 1 + 2 * latent_dim + 6 * decoder_hidden; }
+
+  /// The parameter names of the state dict, in forward order.
+  static std::vector<std::string> parameter_names() {
+    std::vector<std::string> names = {"encoder.conv_pos.map_to_feat.weight", "encoder.conv_pos.map_to_dir.weight",
+                                      "encoder.fc_pos.map_to_feat.weight"};
+    for (int b = 0; b < kEncoderBlocks; ++b) {
+      const std::string p = "encoder.block_" + std::to_string(b) + ".";
+      for (const char* n : {"actvn_0.map_to_dir.weight", "fc_0.map_to_feat.weight", "actvn_1.map_to_dir.weight",
+                            "fc_1.map_to_feat.weight", "shortcut.map_to_feat.weight"})
+        names.push_back(p + n);
+    }
+    for (const char* n : {"encoder.actvn_c.map_to_dir.weight", "encoder.fc_c.map_to_feat.weight",
+                          "decoder.z_in.map_to_feat.weight", "decoder.fc_in.weight", "decoder.fc_in.bias"})
+      names.push_back(n);
+    for (int b = 0; b < kDecoderBlocks; ++b) {
+      const std::string p = "decoder.block" + std::to_string(b) + ".";
+      for (const char* n : {"fc_0.weight", "fc_0.bias", "fc_1.weight", "fc_1.bias"}) names.push_back(p + n);
+    }
+    names.push_back("decoder.fc_out.weight");
+    names.push_back("decoder.fc_out.bias");
+    return names;
+  }
+
+  /// Loads and checks a state dict in safetensors form. Every tensor must be present with the shape the
+  /// architecture implies for the widths C, Z, H read from conv_pos, fc_c and fc_in; F32 or F64; no extra
+  /// tensors. Throws nodtamp::FileError naming the tensor and the problem.
+  static NdfWeights from_safetensors(const io::SafetensorsFile& file) {
+    const auto names = parameter_names();
+    const std::set<std::string> known(names.begin(), names.end());
+    for (const auto& t : file.tensors())
+      if (!known.count(t.name))
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': unexpected tensor '" + t.name +
+                        "' (not a parameter of VNNOccNet with the pointnet encoder)");
+    const auto width = [&](const char* name, std::size_t axis) -> int {
+      const io::TensorInfo& t = file.info(name);
+      if (t.shape.size() != 2)
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + t.name + "' has shape " +
+                        io::shape_string(t.shape) + ", expected a matrix");
+      if (t.shape[axis] <= 0 || t.shape[axis] > 65536)
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + t.name + "' has an implausible width");
+      return static_cast<int>(t.shape[axis]);
+    };
+    NdfWeights w;
+    w.encoder_hidden = width("encoder.conv_pos.map_to_feat.weight", 0);
+    w.latent_dim = width("encoder.fc_c.map_to_feat.weight", 0);
+    w.decoder_hidden = width("decoder.fc_in.weight", 0);
+    const std::int64_t c = w.encoder_hidden, z = w.latent_dim, h = w.decoder_hidden;
+    const auto m = [&](const std::string& name, std::int64_t rows, std::int64_t cols) {
+      return file.matrix<float>(name, rows, cols);
+    };
+    w.conv_pos_feat = m("encoder.conv_pos.map_to_feat.weight", c, 3);
+    w.conv_pos_dir = m("encoder.conv_pos.map_to_dir.weight", c, 3);
+    w.fc_pos = m("encoder.fc_pos.map_to_feat.weight", 2 * c, c);
+    for (int b = 0; b < kEncoderBlocks; ++b) {
+      const std::string p = "encoder.block_" + std::to_string(b) + ".";
+      auto& blk = w.blocks[static_cast<std::size_t>(b)];
+      blk.actvn_0_dir = m(p + "actvn_0.map_to_dir.weight", 2 * c, 2 * c);
+      blk.fc_0 = m(p + "fc_0.map_to_feat.weight", c, 2 * c);
+      blk.actvn_1_dir = m(p + "actvn_1.map_to_dir.weight", c, c);
+      blk.fc_1 = m(p + "fc_1.map_to_feat.weight", c, c);
+      blk.shortcut = m(p + "shortcut.map_to_feat.weight", c, 2 * c);
+    }
+    w.actvn_c_dir = m("encoder.actvn_c.map_to_dir.weight", c, c);
+    w.fc_c = m("encoder.fc_c.map_to_feat.weight", z, c);
+    w.z_in = m("decoder.z_in.map_to_feat.weight", z, z);
+    w.fc_in = m("decoder.fc_in.weight", h, 1 + 2 * z);
+    w.fc_in_bias = m("decoder.fc_in.bias", h, -1);
+    for (int b = 0; b < kDecoderBlocks; ++b) {
+      const std::string p = "decoder.block" + std::to_string(b) + ".";
+      auto& blk = w.decoder_blocks[static_cast<std::size_t>(b)];
+      blk.fc_0 = m(p + "fc_0.weight", h, h);
+      blk.fc_0_bias = m(p + "fc_0.bias", h, -1);
+      blk.fc_1 = m(p + "fc_1.weight", h, h);
+      blk.fc_1_bias = m(p + "fc_1.bias", h, -1);
+    }
+    w.fc_out = m("decoder.fc_out.weight", 1, h);
+    w.fc_out_bias = m("decoder.fc_out.bias", 1, -1)(0, 0);
+    // Non-finite weights would silently poison every descriptor; a file holding them is malformed.
+    const auto check = [&](const auto& mat, const std::string& name) {
+      if (!mat.allFinite())
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + name + "' holds NaN or inf");
+    };
+    check(w.conv_pos_feat, names[0]);
+    check(w.conv_pos_dir, names[1]);
+    check(w.fc_pos, names[2]);
+    for (const auto& blk : w.blocks) {
+      check(blk.actvn_0_dir, "encoder block actvn_0");
+      check(blk.fc_0, "encoder block fc_0");
+      check(blk.actvn_1_dir, "encoder block actvn_1");
+      check(blk.fc_1, "encoder block fc_1");
+      check(blk.shortcut, "encoder block shortcut");
+    }
+    check(w.actvn_c_dir, "encoder.actvn_c.map_to_dir.weight");
+    check(w.fc_c, "encoder.fc_c.map_to_feat.weight");
+    check(w.z_in, "decoder.z_in.map_to_feat.weight");
+    check(w.fc_in, "decoder.fc_in.weight");
+    check(w.fc_in_bias, "decoder.fc_in.bias");
+    for (const auto& blk : w.decoder_blocks) {
+      check(blk.fc_0, "decoder block fc_0");
+      check(blk.fc_0_bias, "decoder block fc_0 bias");
+      check(blk.fc_1, "decoder block fc_1");
+      check(blk.fc_1_bias, "decoder block fc_1 bias");
+    }
+    check(w.fc_out, "decoder.fc_out.weight");
+    if (!std::isfinite(w.fc_out_bias)) check(Eigen::VectorXf::Constant(1, w.fc_out_bias), "decoder.fc_out.bias");
+    return w;
+  }
+
+  static NdfWeights load(const std::filesystem::path& path) {
+    return from_safetensors(io::SafetensorsFile::read(path));
+  }
+
+  /// Writes the state dict (F32, the original names), e.g. for a model trained by our own script.
+  void save(const std::filesystem::path& path, const std::map<std::string, std::string>& metadata = {}) const {
+    io::SafetensorsWriter writer;
+    for (const auto& [key, value] : metadata) writer.set_metadata(key, value);
+    const auto vec = [&](const std::string& name, const VectorXf& v) {
+      writer.add<float>(name, {v.size()}, std::span<const float>(v.data(), static_cast<std::size_t>(v.size())));
+    };
+    writer.add_matrix("encoder.conv_pos.map_to_feat.weight", conv_pos_feat);
+    writer.add_matrix("encoder.conv_pos.map_to_dir.weight", conv_pos_dir);
+    writer.add_matrix("encoder.fc_pos.map_to_feat.weight", fc_pos);
+    for (int b = 0; b < kEncoderBlocks; ++b) {
+      const std::string p = "encoder.block_" + std::to_string(b) + ".";
+      const auto& blk = blocks[static_cast<std::size_t>(b)];
+      writer.add_matrix(p + "actvn_0.map_to_dir.weight", blk.actvn_0_dir);
+      writer.add_matrix(p + "fc_0.map_to_feat.weight", blk.fc_0);
+      writer.add_matrix(p + "actvn_1.map_to_dir.weight", blk.actvn_1_dir);
+      writer.add_matrix(p + "fc_1.map_to_feat.weight", blk.fc_1);
+      writer.add_matrix(p + "shortcut.map_to_feat.weight", blk.shortcut);
+    }
+    writer.add_matrix("encoder.actvn_c.map_to_dir.weight", actvn_c_dir);
+    writer.add_matrix("encoder.fc_c.map_to_feat.weight", fc_c);
+    writer.add_matrix("decoder.z_in.map_to_feat.weight", z_in);
+    writer.add_matrix("decoder.fc_in.weight", fc_in);
+    vec("decoder.fc_in.bias", fc_in_bias);
+    for (int b = 0; b < kDecoderBlocks; ++b) {
+      const std::string p = "decoder.block" + std::to_string(b) + ".";
+      const auto& blk = decoder_blocks[static_cast<std::size_t>(b)];
+      writer.add_matrix(p + "fc_0.weight", blk.fc_0);
+      vec(p + "fc_0.bias", blk.fc_0_bias);
+      writer.add_matrix(p + "fc_1.weight", blk.fc_1);
+      vec(p + "fc_1.bias", blk.fc_1_bias);
+    }
+    writer.add_matrix("decoder.fc_out.weight", fc_out);
+    vec("decoder.fc_out.bias", VectorXf::Constant(1, fc_out_bias));
+    writer.write(path);
+  }
+};
+
+/// Intermediate encoder activations, recorded on request (for parity tests against the oracle).
+struct EncoderTrace {
+  std::vector<std::array<int, kNeighbours>> knn;  // per point, its 20 neighbours (itself included), nearest first
+  MatrixXf conv_pos_pooled;                      // [C, 3N]: conv_pos output mean-pooled over the neighbours
+  MatrixXf pooled_block4;                        // [C, 3]: block_4 output mean-pooled over the points
+};
+
+namespace detail {
+
+/// VNLeakyReLU with direction d (same layout as x, C x 3L):
+/// out = a x + (1 - a) (m x + (1 - m)(x - <x,d>/(<d,d> + eps) d)), m = [<x,d> >= 0], per channel and vector.
+/// Evaluated in the original's form (not simplified) so that float32 results match it closely.
+inline MatrixXf vn_leaky_relu(const MatrixXf& x, const MatrixXf& d) {
+  MatrixXf out(x.rows(), x.cols());
+  const Eigen::Index vectors = x.cols() / 3;
+  for (Eigen::Index l = 0; l < vectors; ++l) {
+    const auto x0 = x.col(3 * l), x1 = x.col(3 * l + 1), x2 = x.col(3 * l + 2);
+    const auto d0 = d.col(3 * l), d1 = d.col(3 * l + 1), d2 = d.col(3 * l + 2);
+    for (Eigen::Index c = 0; c < x.rows(); ++c) {
+      const float s = x0[c] * d0[c] + x1[c] * d1[c] + x2[c] * d2[c];
+      const float dd = d0[c] * d0[c] + d1[c] * d1[c] + d2[c] * d2[c];
+      const float mask = s >= 0.0f ? 1.0f : 0.0f;
+      const float ratio = s / (dd + kVnEps);
+      for (int k = 0; k < 3; ++k) {
+        const float xv = x(c, 3 * l + k), dv = d(c, 3 * l + k);
+        out(c, 3 * l + k) =
+            kLeakySlope * xv + (1.0f - kLeakySlope) * (mask * xv + (1.0f - mask) * (xv - ratio * dv));
+      }
+    }
+  }
+  return out;
+}
+
+/// Mean over the vectors: out(c, k) = (1/L) sum_l x(c, 3l + k).
+inline MatrixXf vn_mean_over_vectors(const MatrixXf& x) {
+  const Eigen::Index vectors = x.cols() / 3;
+  MatrixXf sum = MatrixXf::Zero(x.rows(), 3);
+  for (Eigen::Index l = 0; l < vectors; ++l) sum += x.middleCols(3 * l, 3);
+  return sum / static_cast<float>(vectors);
+}
+
+inline MatrixXf vn_resnet_block(const VnResnetBlockWeights& w, const MatrixXf& x) {
+  const MatrixXf a = vn_leaky_relu(x, w.actvn_0_dir * x);
+  const MatrixXf h = w.fc_0 * a;
+  const MatrixXf b = vn_leaky_relu(h, w.actvn_1_dir * h);
+  MatrixXf out = w.shortcut * x;
+  out.noalias() += w.fc_1 * b;
+  return out;
+}
+
+}  // namespace detail
+
+/// The k nearest neighbours of each column of `points` (3 x N), the point itself included, nearest first;
+/// ties broken by the lower index. Distances are computed in double, so the sets equal the exact ones.
+inline std::vector<std::array<int, kNeighbours>> knn_graph(const Eigen::Matrix3Xf& points) {
+  const Eigen::Index n = points.cols();
+  if (n < kNeighbours)
+    nodtamp::detail::fail("NDF encoder: the point cloud has " + std::to_string(n) + " points, fewer than the " +
+                          std::to_string(kNeighbours) + " neighbours of its kNN graph");
+  const Eigen::Matrix3Xd p = points.cast<double>();
+  std::vector<std::array<int, kNeighbours>> result(static_cast<std::size_t>(n));
+  std::vector<std::pair<double, int>> distances(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = 0; j < n; ++j)
+      distances[static_cast<std::size_t>(j)] = {(p.col(j) - p.col(i)).squaredNorm(), static_cast<int>(j)};
+    std::partial_sort(distances.begin(), distances.begin() + kNeighbours, distances.end());
+    for (int k = 0; k < kNeighbours; ++k) result[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)] = distances[static_cast<std::size_t>(k)].second;
+  }
+  return result;
+}
+
+/// The NDF network: weights plus the encoder and decoder arithmetic. Immutable and thread-safe after loading.
+class NdfNetwork {
+ public:
+  explicit NdfNetwork(NdfWeights weights) : w_(std::move(weights)) {}
+  static NdfNetwork load(const std::filesystem::path& path) { return NdfNetwork(NdfWeights::load(path)); }
+
+  const NdfWeights& weights() const { return w_; }
+  int latent_dim() const { return w_.latent_dim; }
+  int decoder_hidden() const { return w_.decoder_hidden; }
+  Eigen::Index descriptor_dim() const { return w_.descriptor_dim(); }
+
+  /// latent [Z, 3] (row n = the 3-vector z_n) of a cloud that is ALREADY centred (3 x N, metres, N >= 20);
+  /// the x10 input scaling is applied here. Throws InvalidArgument for too few or non-finite points.
+  MatrixXf encode_latent(const Eigen::Matrix3Xf& centred_points, EncoderTrace* trace = nullptr) const {
+    nodtamp::detail::require_finite(centred_points, "NDF encoder: point cloud");
+    const Eigen::Index n = centred_points.cols();
+    const Eigen::Matrix3Xf x = centred_points * kInputScale;
+    auto knn = knn_graph(x);
+    const Eigen::Index c = w_.encoder_hidden;
+
+    // conv_pos on the graph features [x_j - x_i, x_i, x_j cross x_i], then the mean over the neighbours.
+    // Points are processed in chunks so that the C x (3 * 20 * chunk) activations stay in cache.
+    MatrixXf conv_pooled(c, 3 * n);
+    constexpr Eigen::Index kChunk = 32;
+    MatrixXf graph(3, 3 * kNeighbours * kChunk);
+    for (Eigen::Index start = 0; start < n; start += kChunk) {
+      const Eigen::Index count = std::min(kChunk, n - start);
+      const Eigen::Index columns = 3 * kNeighbours * count;
+      for (Eigen::Index li = 0; li < count; ++li) {
+        const Eigen::Index i = start + li;
+        const Eigen::Vector3f xi = x.col(i);
+        for (int k = 0; k < kNeighbours; ++k) {
+          const Eigen::Vector3f xj = x.col(knn[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)]);
+          const Eigen::Vector3f diff = xj - xi;
+          const Eigen::Vector3f cross = xj.cross(xi);
+          const Eigen::Index col = 3 * (k + kNeighbours * li);
+          for (int a = 0; a < 3; ++a) {
+            graph(0, col + a) = diff[a];
+            graph(1, col + a) = xi[a];
+            graph(2, col + a) = cross[a];
+          }
+        }
+      }
+      const auto g = graph.leftCols(columns);
+      const MatrixXf feat = w_.conv_pos_feat * g;
+      const MatrixXf dir = w_.conv_pos_dir * g;
+      const MatrixXf act = detail::vn_leaky_relu(feat, dir);
+      for (Eigen::Index li = 0; li < count; ++li) {
+        MatrixXf sum = MatrixXf::Zero(c, 3);
+        for (int k = 0; k < kNeighbours; ++k) sum += act.middleCols(3 * (k + kNeighbours * li), 3);
+        conv_pooled.middleCols(3 * (start + li), 3) = sum / static_cast<float>(kNeighbours);
+      }
+    }
+
+    MatrixXf net = w_.fc_pos * conv_pooled;  // [2C, 3N]
+    net = detail::vn_resnet_block(w_.blocks[0], net);
+    MatrixXf concat(2 * c, 3 * n);
+    for (int b = 1; b < kEncoderBlocks; ++b) {
+      const MatrixXf pooled = detail::vn_mean_over_vectors(net);
+      concat.topRows(c) = net;
+      for (Eigen::Index i = 0; i < n; ++i) concat.block(c, 3 * i, c, 3) = pooled;
+      net = detail::vn_resnet_block(w_.blocks[static_cast<std::size_t>(b)], concat);
+    }
+    const MatrixXf pooled4 = detail::vn_mean_over_vectors(net);
+    const MatrixXf activated = detail::vn_leaky_relu(pooled4, w_.actvn_c_dir * pooled4);
+    const MatrixXf latent_channels = w_.fc_c * activated;  // [Z, 3]
+    if (trace) {
+      trace->knn = std::move(knn);
+      trace->conv_pos_pooled = std::move(conv_pooled);
+      trace->pooled_block4 = pooled4;
+    }
+    return latent_channels;
+  }
+
+ private:
+  NdfWeights w_;
+};
+
+}  // namespace nodtamp::descriptor::neural

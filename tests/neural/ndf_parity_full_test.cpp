@@ -1,0 +1,8 @@
+// Parity with the oracle's full-size variant (Z = H = 256); skipped unless $NODTAMP_NDF_FULL_DIR or
+// ../shared/reference/ndf-oracle/full holds it.
+#include "ndf_parity_cases.hpp"
+
+namespace nodtamp {
+INSTANTIATE_TEST_SUITE_P(Variants, NdfParity, ::testing::Values("full"),
+                         [](const auto& param_info) { return param_info.param; });
+}  // namespace nodtamp

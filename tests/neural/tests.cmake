@@ -1,0 +1,25 @@
+# Extra registrations of the neural part: the converter round trip (needs /usr/bin/python3 with torch) and a
+# short libFuzzer run of the safetensors reader (needs clang).
+find_program(NODTAMP_TORCH_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NODTAMP_TORCH_PYTHON)
+  execute_process(COMMAND ${NODTAMP_TORCH_PYTHON} -c "import torch" RESULT_VARIABLE nodtamp_torch_missing
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(nodtamp_torch_missing EQUAL 0)
+    add_test(NAME neural_converter_roundtrip
+             COMMAND ${NODTAMP_TORCH_PYTHON} ${CMAKE_CURRENT_LIST_DIR}/converter_roundtrip.py ${PROJECT_SOURCE_DIR}
+                     ${CMAKE_CURRENT_BINARY_DIR}/converter_roundtrip)
+    set_tests_properties(neural_converter_roundtrip PROPERTIES LABELS neural TIMEOUT 120)
+  else()
+    message(STATUS "nodtamp: python3 cannot import torch; the NDF converter test is not registered")
+  endif()
+endif()
+
+find_program(NODTAMP_FUZZ_CLANG NAMES clang++-14 clang++)
+if(NODTAMP_FUZZ_CLANG)
+  add_test(NAME neural_safetensors_fuzz_short
+           COMMAND ${CMAKE_COMMAND} -E env NODTAMP_FUZZ_CXX=${NODTAMP_FUZZ_CLANG}
+                   ${PROJECT_SOURCE_DIR}/scripts/fuzz 10 ${CMAKE_CURRENT_BINARY_DIR}/fuzz)
+  set_tests_properties(neural_safetensors_fuzz_short PROPERTIES LABELS "neural;fuzz" TIMEOUT 300)
+else()
+  message(STATUS "nodtamp: clang++ not found; the safetensors fuzz test is not registered")
+endif()

@@ -1,0 +1,253 @@
+// NDF-OPTIMIZE over the analytic field: self-recovery from random starts (on P and on a rigidly moved P),
+// warm starts, L1 loss, the generic L-BFGS path, category transfer between cups of different sizes, bad input.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "../descriptor/test_shapes.hpp"
+#include "nodtamp/descriptor/analytic_field.hpp"
+#include "nodtamp/descriptor/query_points.hpp"
+#include "nodtamp/optimize/ndf_optimize.hpp"
+
+namespace {
+
+using namespace nodtamp;
+using descriptor::AnalyticField;
+using descriptor::Features;
+using descriptor::Points;
+using optimize::OptimizeSettings;
+using se3::Pose;
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// A gripper-sized query box (8 x 8 x 8 cm), 500 points, in the gripper frame.
+Points gripper_queries(int count = 500, std::uint64_t seed = 21) {
+  return descriptor::box_query_points(Eigen::Vector3d::Constant(0.04), count, seed);
+}
+
+// A grasp-like pose: the gripper frame near the handle or the rim, random orientation.
+Pose random_grasp(Rng& rng, const test::CupParams& cup) {
+  std::uniform_int_distribution<int> which(0, 1);
+  const Eigen::Vector3d site = which(rng) ? cup.handle_apex() : cup.rim_point();
+  std::normal_distribution<double> n(0.0, 0.01);
+  return se3::make_pose(so3::random_rotation(rng), site + Eigen::Vector3d(n(rng), n(rng), n(rng)));
+}
+
+bool close(const Pose& a, const Pose& b, double metres, double radians) {
+  const auto d = se3::distance(a, b);
+  return d.translation <= metres && d.rotation <= radians;
+}
+
+TEST(NdfOptimize, SelfRecoveryOnPAndOnMovedP) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const Points cloud = test::sample_cup(cup, 2000, 1, 0.0005);
+  const auto shape = field.encode(cloud);
+  const Points X = gripper_queries();
+  Rng rng(2);
+  const int cases = 20;
+  int ok = 0, ok_moved = 0;
+  double worst_time = 0, total_time = 0;
+  for (int c = 0; c < cases; ++c) {
+    const Pose T_star = random_grasp(rng, cup);
+    const Features z = descriptor::features_at(field, shape, X, T_star);
+    OptimizeSettings settings;
+    settings.seed = static_cast<std::uint64_t>(c);
+    settings.num_starts = 30;  // each start finds T* about 1 time in 4 (docs/descriptor.md)
+    const auto r = optimize::optimize(field, shape, X, z, settings);
+    ok += close(r.world_T_local, T_star, 0.002, 2 * kDeg);
+    total_time += r.time_s;
+    worst_time = std::max(worst_time, r.time_s);
+    // The same problem after a rigid motion R of the cloud: the answer is R T*.
+    const Pose R = se3::random_pose(rng);
+    const auto moved = field.encode(test::transform(R, cloud));
+    const auto r2 = optimize::optimize(field, moved, X, z, settings);
+    ok_moved += close(r2.world_T_local, R * T_star, 0.002, 2 * kDeg);
+    EXPECT_EQ(r.starts.size(), 30u);
+  }
+  std::printf("self-recovery %d/%d, moved %d/%d, mean %.2f ms, worst %.2f ms\n", ok, cases, ok_moved, cases,
+              1e3 * total_time / cases, 1e3 * worst_time);
+  EXPECT_GE(ok, 19);
+  EXPECT_GE(ok_moved, 19);
+}
+
+TEST(NdfOptimize, WarmStartConvergesFromANearbyPose) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 2000, 3, 0.0005));
+  const Points X = gripper_queries();
+  Rng rng(4);
+  for (int c = 0; c < 10; ++c) {
+    const Pose T_star = random_grasp(rng, cup);
+    const Features z = descriptor::features_at(field, shape, X, T_star);
+    // One trajectory step away: ~5 mm and ~3 degrees.
+    const Pose warm = se3::perturb(T_star, se3::random_tangent(rng, 0.003, 0.03));
+    const auto r = optimize::optimize(field, shape, X, z, {}, warm);
+    ASSERT_EQ(r.starts.size(), 1u);
+    EXPECT_TRUE(r.starts[0].warm);
+    EXPECT_TRUE(close(r.world_T_local, T_star, 1e-4, 0.01 * kDeg)) << "case " << c;
+    EXPECT_EQ(r.status, optimize::OptimizeStatus::kConverged);
+    EXPECT_LT(r.iterations, 15);
+  }
+}
+
+TEST(NdfOptimize, L1LossRecovers) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 2000, 5, 0.0005));
+  const Points X = gripper_queries();
+  Rng rng(6);
+  int ok = 0;
+  for (int c = 0; c < 10; ++c) {
+    const Pose T_star = random_grasp(rng, cup);
+    const Features z = descriptor::features_at(field, shape, X, T_star);
+    OptimizeSettings settings;
+    settings.loss = optimize::Loss::kL1;
+    settings.num_starts = 30;
+    settings.seed = static_cast<std::uint64_t>(c);
+    ok += close(optimize::optimize(field, shape, X, z, settings).world_T_local, T_star, 0.002, 2 * kDeg);
+  }
+  EXPECT_GE(ok, 9);
+}
+
+// The analytic field without its Jacobians: exercises the generic (forward + backward, L-BFGS) path.
+struct GradientOnlyField {
+  AnalyticField inner;
+  using Shape = AnalyticField::Shape;
+  using Workspace = AnalyticField::Workspace;
+  Shape encode(const Points& cloud) const { return inner.encode(cloud); }
+  Eigen::Index feature_dim() const { return inner.feature_dim(); }
+  void forward(const Shape& s, const Points& q, Features& f, Workspace& w) const { inner.forward(s, q, f, w); }
+  void backward(const Shape& s, Workspace& w, const Features& u, Points& g) const { inner.backward(s, w, u, g); }
+};
+static_assert(descriptor::DescriptorField<GradientOnlyField>);
+static_assert(!descriptor::DescriptorFieldWithJacobian<GradientOnlyField>);
+
+TEST(NdfOptimize, GenericFieldUsesLbfgs) {
+  const GradientOnlyField field;
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 2000, 7, 0.0005));
+  const Points X = gripper_queries();
+  Rng rng(8);
+  int ok = 0, ok_warm = 0;
+  for (int c = 0; c < 10; ++c) {
+    const Pose T_star = random_grasp(rng, cup);
+    const Features z = descriptor::features_at(field, shape, X, T_star);
+    OptimizeSettings settings;
+    settings.seed = static_cast<std::uint64_t>(c);
+    settings.num_starts = 30;
+    settings.coarse_iterations = 60;
+    settings.max_iterations = 200;
+    const auto r = optimize::optimize(field, shape, X, z, settings);
+    EXPECT_NE(r.message.find("L-BFGS"), std::string::npos);
+    ok += close(r.world_T_local, T_star, 0.002, 2 * kDeg);
+    const auto rw = optimize::optimize(field, shape, X, z, settings,
+                                       se3::perturb(T_star, se3::random_tangent(rng, 0.003, 0.03)));
+    ok_warm += close(rw.world_T_local, T_star, 0.001, 1 * kDeg);
+  }
+  std::printf("L-BFGS: random starts %d/10, warm %d/10\n", ok, ok_warm);
+  EXPECT_GE(ok, 5);  // first-order steps: slower than LM per start (docs/descriptor.md, known gaps)
+  EXPECT_GE(ok_warm, 10);
+}
+
+TEST(NdfOptimize, CategoryTransferBetweenCupSizes) {
+  // A handle grasp and a rim grasp recorded on the demonstration cup land on the handle and the rim of cups of
+  // other sizes, placed anywhere. Tolerance: the gripper origin within 1 cm of the corresponding point (handle
+  // apex) or of the rim circle (the rim is symmetric about the axis, so only the distance to the circle counts).
+  const AnalyticField field;
+  const test::CupParams demo;
+  const auto demo_shape = field.encode(test::sample_cup(demo, 2000, 9, 0.0005));
+  const Points X = gripper_queries();
+  const Pose handle_grasp = se3::make_pose(so3::exp(Eigen::Vector3d(0, 0.5 * 3.14159265, 0)), demo.handle_apex());
+  const Pose rim_grasp = se3::make_pose(so3::exp(Eigen::Vector3d(3.14159265, 0, 0)), demo.rim_point());
+  const Features z_handle = descriptor::features_at(field, demo_shape, X, handle_grasp);
+  const Features z_rim = descriptor::features_at(field, demo_shape, X, rim_grasp);
+
+  std::vector<test::CupParams> others(4);
+  others[0].radius = 0.033, others[0].height = 0.085, others[0].handle_major = 0.02, others[0].handle_center_z = 0.042;
+  others[1].radius = 0.048, others[1].height = 0.12, others[1].handle_major = 0.03, others[1].handle_center_z = 0.06;
+  others[2].radius = 0.04, others[2].height = 0.09, others[2].handle_major = 0.022, others[2].handle_center_z = 0.05;
+  others[3].radius = 0.045, others[3].height = 0.11, others[3].handle_major = 0.028, others[3].handle_center_z = 0.052;
+  Rng rng(10);
+  int handle_ok = 0, rim_ok = 0;
+  for (std::size_t k = 0; k < others.size(); ++k) {
+    const auto& cup = others[k];
+    const Pose world_T_cup = se3::random_pose(rng);
+    const auto shape = field.encode(test::transform(world_T_cup, test::sample_cup(cup, 1500, 20 + k, 0.001)));
+    OptimizeSettings settings;
+    settings.num_starts = 30;
+    settings.refine_starts = 4;
+    const auto rh = optimize::optimize(field, shape, X, z_handle, settings);
+    const Eigen::Vector3d handle_site = se3::inverse(world_T_cup) * rh.world_T_local.translation();
+    const double handle_error = (handle_site - cup.handle_apex()).norm();
+    const auto rr = optimize::optimize(field, shape, X, z_rim, settings);
+    const Eigen::Vector3d rim_site = se3::inverse(world_T_cup) * rr.world_T_local.translation();
+    const double rim_error = std::hypot(std::hypot(rim_site.x(), rim_site.y()) - cup.rim_radius(),
+                                        rim_site.z() - cup.height);
+    std::printf("cup %zu: handle error %.1f mm (cost %.4f), rim error %.1f mm (cost %.4f)\n", k, 1e3 * handle_error,
+                rh.cost, 1e3 * rim_error, rr.cost);
+    handle_ok += handle_error < 0.01;
+    rim_ok += rim_error < 0.01;
+  }
+  EXPECT_EQ(handle_ok, 4);
+  EXPECT_EQ(rim_ok, 4);
+}
+
+TEST(NdfOptimize, SeededAndReproducible) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 1000, 11, 0.0005));
+  const Points X = gripper_queries(200);
+  Rng rng(12);
+  const Features z = descriptor::features_at(field, shape, X, random_grasp(rng, cup));
+  OptimizeSettings settings;
+  settings.seed = 99;
+  const auto a = optimize::optimize(field, shape, X, z, settings);
+  const auto b = optimize::optimize(field, shape, X, z, settings);
+  EXPECT_TRUE(a.world_T_local.isApprox(b.world_T_local, 0.0));
+  EXPECT_EQ(a.cost, b.cost);
+  settings.seed = 100;
+  const auto c = optimize::optimize(field, shape, X, z, settings);
+  EXPECT_FALSE(a.starts[1].initial_pose.isApprox(c.starts[1].initial_pose));
+}
+
+TEST(NdfOptimize, TimeLimitStillReturnsAPose) {
+  const AnalyticField field;
+  const auto shape = field.encode(test::sample_cup({}, 1000, 13, 0.0005));
+  const Points X = gripper_queries(200);
+  const Features z = descriptor::features_at(field, shape, X, Pose::Identity());
+  OptimizeSettings settings;
+  settings.time_limit_s = 1e-9;
+  const auto r = optimize::optimize(field, shape, X, z, settings);
+  EXPECT_EQ(r.status, optimize::OptimizeStatus::kTimeLimit);
+  EXPECT_TRUE(se3::is_pose(r.world_T_local));
+  EXPECT_TRUE(std::isfinite(r.cost));
+}
+
+TEST(NdfOptimize, RejectsBadInput) {
+  const AnalyticField field;
+  const auto shape = field.encode(test::sample_cup({}, 500, 14));
+  const Points X = gripper_queries(50);
+  const Features z = descriptor::features_at(field, shape, X, Pose::Identity());
+  const Eigen::Index d = field.feature_dim();
+  EXPECT_THROW(optimize::optimize(field, shape, Points(3, 0), Features(d, 0)), InvalidArgument);
+  EXPECT_THROW(optimize::optimize(field, shape, X, Features::Zero(d - 1, 50)), InvalidArgument);
+  EXPECT_THROW(optimize::optimize(field, shape, X, Features::Zero(d, 49)), InvalidArgument);
+  Features bad = z;
+  bad(3, 7) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(optimize::optimize(field, shape, X, bad), InvalidArgument);
+  Points bad_x = X;
+  bad_x(0, 0) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(optimize::optimize(field, shape, bad_x, z), InvalidArgument);
+  Pose not_rigid = Pose::Identity();
+  not_rigid.linear() *= 2.0;
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, {}, not_rigid), InvalidArgument);
+  OptimizeSettings none;
+  none.num_starts = 0;
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, none), InvalidArgument);
+  OptimizeSettings lm_on_generic;
+  lm_on_generic.method = optimize::Method::kLevenbergMarquardt;
+  EXPECT_THROW(optimize::optimize(GradientOnlyField{}, shape, X, z, lm_on_generic), InvalidArgument);
+}
+
+}  // namespace
