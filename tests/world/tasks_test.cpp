@@ -1,0 +1,125 @@
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "nodtamp/io/demonstration.hpp"
+#include "nodtamp/world/tasks.hpp"
+
+using namespace nodtamp;
+using namespace nodtamp::world;
+
+TEST(Tasks, SeededCollisionFreeAndDeterministic) {
+  for (TaskKind k : {TaskKind::kMugPicking, TaskKind::kMugInsertion, TaskKind::kTableClear, TaskKind::kTableClearHard}) {
+    for (std::uint64_t seed = 0; seed < 5; ++seed) {
+      const Task a = make_task(k, seed), b = make_task(k, seed);
+      ASSERT_EQ(a.scene.world.bodies.size(), b.scene.world.bodies.size());
+      for (std::size_t i = 0; i < a.scene.world.bodies.size(); ++i)
+        EXPECT_EQ(a.scene.world.bodies[i].world_T_body.matrix(), b.scene.world.bodies[i].world_T_body.matrix());
+      for (int m : a.mug_indices) EXPECT_TRUE(m >= 1 && m <= 9);
+      for (const auto& g : a.goals) {
+        EXPECT_GE(a.scene.world.index_of(g.object), 0);
+        if (!g.target.empty()) {
+          EXPECT_GE(a.scene.world.index_of(g.target), 0);
+        }
+      }
+      const Executor ex(a.scene.world, robot::PandaArm(), a.scene.start);
+      EXPECT_TRUE(ex.ok()) << to_string(k) << " seed " << seed << ": " << ex.failure_message();
+      // the goals do not hold at the start
+      EXPECT_FALSE(evaluate(a, ex).success);
+      // no two bodies overlap at the start: no mug vertex lies inside another body
+      for (const auto& m : a.scene.world.bodies) {
+        if (!m.mug) continue;
+        for (const auto& o : a.scene.world.bodies) {
+          if (&o == &m || o.category == Category::kTable) continue;
+          for (std::size_t v = 0; v < m.mesh.vertices.size(); v += 7)
+            EXPECT_FALSE(o.inside(m.world_T_body * m.mesh.vertices[v], 1e-4)) << m.name << " in " << o.name;
+        }
+      }
+    }
+  }
+  EXPECT_NE(make_task(TaskKind::kTableClear, 1).scene.world.body("mug_a").world_T_body.matrix(),
+            make_task(TaskKind::kTableClear, 2).scene.world.body("mug_a").world_T_body.matrix());
+}
+
+TEST(Predicates, InBinOnConstructedStates) {
+  World w;
+  w.add(make_table());
+  const Body bin = make_bin("bin", {}, upright_pose(0.5, 0.3, 0.0, 0.4));
+  w.add(bin);
+  const double floor = bin.interior.lo.z();
+  Body m = make_mug("mug", reference_mug(3), bin.world_T_body * upright_pose(0.01, -0.02, floor, 1.0));
+  m.support = "bin";
+  w.add(m);
+  std::string why;
+  EXPECT_TRUE(mug_in(w, "mug", "bin", 0.17, &why)) << why;
+  w.body("mug").resting = RestingState::kToppled;
+  EXPECT_FALSE(mug_in(w, "mug", "bin", 0.17, &why));
+  w.body("mug").resting = RestingState::kResting;
+  w.body("mug").world_T_body = bin.world_T_body * upright_pose(0.08, 0.0, floor, 0.0);  // through the wall
+  EXPECT_FALSE(mug_in(w, "mug", "bin", 0.17, &why));
+  EXPECT_NE(why.find("sticks out"), std::string::npos) << why;
+  w.body("mug").world_T_body = bin.world_T_body * upright_pose(0.0, 0.0, floor, 0.0) *
+                               se3::make_pose(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()).toRotationMatrix(), Eigen::Vector3d::Zero());
+  EXPECT_FALSE(mug_in(w, "mug", "bin", 0.17, &why));
+  w.body("mug").world_T_body = upright_pose(0.3, -0.2, 0.0, 0.0);
+  w.body("mug").support = "table";
+  EXPECT_FALSE(mug_in(w, "mug", "bin", 0.17, &why));
+}
+
+TEST(Predicates, InCabinetAndLifted) {
+  const MugParameters mp = reference_mug(5);
+  World w;
+  w.add(make_table());
+  const Body cab = make_cabinet("cabinet", cabinet_for_mug(mp), upright_pose(0.7, 0.0, 0.0, 0.2));
+  w.add(cab);
+  const double shelf = cab.interior.lo.z();
+  Body m = make_mug("mug", mp, cab.world_T_body * upright_pose(0.5 * cab.interior.hi.x(), 0.0, shelf, std::numbers::pi));
+  m.support = "cabinet";
+  w.add(m);
+  std::string why;
+  EXPECT_TRUE(mug_in(w, "mug", "cabinet", 0.17, &why)) << why;
+  // half out of the opening
+  w.body("mug").world_T_body = cab.world_T_body * upright_pose(0.0, 0.0, shelf, std::numbers::pi);
+  EXPECT_FALSE(mug_in(w, "mug", "cabinet", 0.17, &why));
+  // lifted: held and high enough
+  w.body("mug").world_T_body = upright_pose(0.5, 0.0, 0.15, 0.0);
+  EXPECT_TRUE(mug_lifted(w, "mug", std::string("mug"), 0.10, &why)) << why;
+  EXPECT_FALSE(mug_lifted(w, "mug", std::nullopt, 0.10, &why));
+  w.body("mug").world_T_body = upright_pose(0.5, 0.0, 0.05, 0.0);
+  EXPECT_FALSE(mug_lifted(w, "mug", std::string("mug"), 0.10, &why));
+}
+
+TEST(DemonstrationFile, RoundTripAndClearErrors) {
+  io::DemonstrationFile f = io::load_demonstration(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos/rim_grasp_to_bin.txt");
+  ASSERT_GT(f.demonstration.steps.size(), 100u);
+  EXPECT_EQ(f.start_configuration.size(), 7u);
+  EXPECT_EQ(f.categories.at("mug"), "mug");
+  std::stringstream ss;
+  io::write_demonstration(ss, f);
+  const std::string text = ss.str();
+  std::istringstream in(text);
+  const io::DemonstrationFile g = io::read_demonstration(in);
+  ASSERT_EQ(g.demonstration.steps.size(), f.demonstration.steps.size());
+  for (std::size_t i = 0; i < g.demonstration.steps.size(); ++i) {
+    EXPECT_LT(se3::distance(g.demonstration.steps[i].world_T_ee_target, f.demonstration.steps[i].world_T_ee_target).translation, 1e-12);
+    EXPECT_EQ(g.demonstration.steps[i].label, f.demonstration.steps[i].label);
+  }
+  auto error_of = [](const std::string& s) {
+    std::istringstream is(s);
+    try {
+      io::read_demonstration(is, "x.txt");
+    } catch (const FileError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // truncated: cut in the middle of the steps
+  EXPECT_NE(error_of(text.substr(0, text.size() / 2)).find("x.txt:"), std::string::npos);
+  EXPECT_NE(error_of(text.substr(0, text.size() / 2)).find("fields"), std::string::npos);
+  EXPECT_NE(error_of(text.substr(0, text.rfind("end"))).find("end of file"), std::string::npos);
+  EXPECT_NE(error_of("hello 1\n").find("not a demonstration"), std::string::npos);
+  std::string bad = text;
+  bad.replace(bad.find("transit mug ee 1 ") + 17, 1, "x");
+  EXPECT_NE(error_of(bad).find("not a"), std::string::npos) << error_of(bad);
+  EXPECT_THROW(io::load_demonstration("/nonexistent/demo.txt"), FileError);
+}
