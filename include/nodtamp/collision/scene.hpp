@@ -1,0 +1,780 @@
+#pragma once
+/// @file scene.hpp
+/// A planning scene over any sphere robot: named obstacles (point clouds as spheres, boxes, spheres), objects held
+/// by (attached to) a robot link, allowed contacts, and self-collision. It models collision::ValidityChecker:
+///   valid(q) <=> q within limits and no robot sphere, attached-object sphere or obstacle overlaps another, except
+///   pairs excluded by robot.self_collision_excluded and contacts allowed by allow_contact / attach.
+///
+/// Speed: every check starts from one sphere per link that encloses the link's spheres (its bound); a link whose
+/// bound clears an obstacle skips its spheres. Point clouds answer with one distance-grid read in most queries
+/// (sphere_cloud.hpp). The order is: obstacles per link, attached objects, then self-collision, with early exit.
+///
+/// Thread safety: the const queries (valid, motion_valid, first_contact) may run from several threads at once;
+/// the modifiers (add, remove, attach, detach, robot()) may not run concurrently with anything.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <tuple>
+#include <unordered_map>
+#include <vector>
+
+#include "nodtamp/collision/link_kinematics.hpp"
+#include "nodtamp/collision/primitives.hpp"
+#include "nodtamp/collision/sphere_cloud.hpp"
+#include "nodtamp/collision/validity_checker.hpp"
+#include "nodtamp/common.hpp"
+#include "nodtamp/robot/robot_concept.hpp"
+#include "nodtamp/se3/se3.hpp"
+
+namespace nodtamp::collision {
+
+struct SceneSettings {
+  SphereCloudSettings cloud;         ///< distance-grid settings of every obstacle cloud
+  double attached_voxel_size = 0.01;  ///< held clouds are covered by one sphere per voxel of this edge (m)
+  bool self_collision = true;        ///< check robot links against each other
+  /// Motion checks also bound how far any robot sphere moves between two checked states: at most this many metres
+  /// (by the per-joint lever arms estimated at construction). A joint-space resolution alone lets the hand move
+  /// several centimetres per step at full reach, enough for a 1.2 cm finger sphere to jump over a thin object.
+  /// 0 turns the bound off (the motion is then sampled at the joint-space resolution only, like OMPL and VAMP).
+  double max_sphere_step = 0.01;
+};
+
+/// Why a configuration is invalid: which robot link (or attached object) met what.
+struct Contact {
+  enum class Kind { kJointLimits, kObstacle, kSelf, kAttachedObstacle, kAttachedRobot };
+  Kind kind = Kind::kObstacle;
+  int link = -1;          ///< robot link of the first body (for attached kinds: the link the object is held by)
+  int sphere = -1;        ///< index into robot.collision_spheres() (or the attached object's cover sphere)
+  int other_link = -1;    ///< kSelf / kAttachedRobot: the other robot link
+  std::string attached;   ///< kAttached*: the held object's name
+  std::string obstacle;   ///< kObstacle / kAttachedObstacle: the obstacle's name
+  std::string describe() const {
+    switch (kind) {
+      case Kind::kJointLimits: return "configuration outside the joint limits (or not finite)";
+      case Kind::kObstacle:
+        return "link " + std::to_string(link) + " (sphere " + std::to_string(sphere) + ") collides with '" + obstacle + "'";
+      case Kind::kSelf:
+        return "self-collision between link " + std::to_string(link) + " (sphere " + std::to_string(sphere) +
+               ") and link " + std::to_string(other_link);
+      case Kind::kAttachedObstacle: return "held object '" + attached + "' collides with '" + obstacle + "'";
+      case Kind::kAttachedRobot:
+        return "held object '" + attached + "' collides with link " + std::to_string(other_link);
+    }
+    return "unknown contact";
+  }
+};
+
+template <robot::SphereRobot R>
+class Scene {
+ public:
+  using Configuration = typename R::Configuration;
+  using Robot = R;
+
+  explicit Scene(R robot, SceneSettings settings = {}) : robot_(std::move(robot)), settings_(settings) {
+    if (!(settings_.attached_voxel_size > 0.0)) detail::fail("SceneSettings.attached_voxel_size must be positive");
+    refresh_robot();
+  }
+
+  // ---- the robot -------------------------------------------------------------------------------------------
+  const R& robot() const { return robot_; }
+  /// Mutable access (base pose, finger opening...). Call refresh_robot() if collision_spheres() or the
+  /// self-collision exclusions change; poses may change freely.
+  R& robot() { return robot_; }
+  void refresh_robot() {
+    num_links_ = robot_.num_links();
+    const auto spheres = robot_.collision_spheres();
+    link_begin_.assign(num_links_ + 1, 0);
+    for (const auto& s : spheres) {
+      if (s.link < 0 || s.link >= num_links_) detail::fail("robot collision sphere on link " + std::to_string(s.link) +
+                                                           " outside [0, num_links)");
+      if (!(s.radius > 0.0) || !s.center.allFinite()) detail::fail("robot collision sphere with bad radius or centre");
+      ++link_begin_[s.link + 1];
+    }
+    for (int l = 0; l < num_links_; ++l) link_begin_[l + 1] += link_begin_[l];
+    // Spheres sorted by link (stable), remembering their index in collision_spheres() for reports.
+    local_center_.assign(spheres.size(), Eigen::Vector3d::Zero());
+    radius_.assign(spheres.size(), 0.0);
+    original_index_.assign(spheres.size(), 0);
+    std::vector<int> fill(link_begin_.begin(), link_begin_.end() - 1);
+    for (std::size_t i = 0; i < spheres.size(); ++i) {
+      const int slot = fill[spheres[i].link]++;
+      local_center_[slot] = spheres[i].center;
+      radius_[slot] = spheres[i].radius;
+      original_index_[slot] = static_cast<int>(i);
+    }
+    // Link bounds: the centroid of the sphere centres, radius reaching the farthest sphere surface.
+    bound_local_center_.assign(num_links_, Eigen::Vector3d::Zero());
+    bound_radius_.assign(num_links_, 0.0);
+    links_with_spheres_.clear();
+    for (int l = 0; l < num_links_; ++l) {
+      const int b = link_begin_[l], e = link_begin_[l + 1];
+      if (b == e) continue;
+      links_with_spheres_.push_back(l);
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      for (int i = b; i < e; ++i) centroid += local_center_[i];
+      centroid /= (e - b);
+      double r = 0.0;
+      for (int i = b; i < e; ++i) r = std::max(r, (local_center_[i] - centroid).norm() + radius_[i]);
+      bound_local_center_[l] = centroid;
+      bound_radius_[l] = r;
+    }
+    self_pairs_.clear();
+    for (std::size_t i = 0; i < links_with_spheres_.size(); ++i)
+      for (std::size_t j = i + 1; j < links_with_spheres_.size(); ++j)
+        if (!robot_.self_collision_excluded(links_with_spheres_[i], links_with_spheres_[j]))
+          self_pairs_.emplace_back(links_with_spheres_[i], links_with_spheres_[j]);
+    for (auto& entry : clouds_) entry.allowed.resize(num_links_, 0);
+    for (auto& entry : boxes_) entry.allowed.resize(num_links_, 0);
+    for (auto& entry : spheres_) entry.allowed.resize(num_links_, 0);
+    estimate_lever_arms();
+  }
+  /// Sets the gap between the fingers, for robots that have one (robot::PandaArm).
+  void set_finger_opening(double opening)
+    requires requires(R& r) { r.set_finger_opening(opening); }
+  {
+    robot_.set_finger_opening(opening);
+  }
+  /// The link pairs checked for self-collision (a < b), after the robot's exclusions.
+  const std::vector<std::pair<int, int>>& self_collision_pairs() const { return self_pairs_; }
+
+  // ---- obstacles (names are unique across kinds; adding a name that exists replaces it) ---------------------
+  /// A point cloud (3 x N, world frame), each point a sphere of the given radius. Empty clouds are free space.
+  void add_cloud(const std::string& name, const Eigen::Matrix3Xd& world_points, double radius) {
+    SphereCloud cloud(world_points, radius, settings_.cloud, "point cloud '" + name + "'");
+    remove(name);
+    clouds_.push_back({name, std::move(cloud), allowed_mask(name)});
+  }
+  void add_box(const std::string& name, const Box& box) {
+    require_box(box, "box '" + name + "'");
+    remove(name);
+    boxes_.push_back({name, box, BoxQuery(box), allowed_mask(name)});
+  }
+  void add_box(const std::string& name, const se3::Pose& world_T_box, const Eigen::Vector3d& half_extents) {
+    add_box(name, Box{world_T_box, half_extents});
+  }
+  void add_sphere(const std::string& name, const Eigen::Vector3d& center, double radius) {
+    require_sphere(Sphere{center, radius}, "sphere '" + name + "'");
+    remove(name);
+    spheres_.push_back({name, Sphere{center, radius}, allowed_mask(name)});
+    rebuild_sphere_arrays();
+  }
+  /// Removes the obstacle of that name, of any kind; false when there was none.
+  bool remove(const std::string& name) {
+    if (erase_named(clouds_, name) || erase_named(boxes_, name)) return true;
+    if (!erase_named(spheres_, name)) return false;
+    rebuild_sphere_arrays();
+    return true;
+  }
+  bool contains(const std::string& name) const {
+    return find_named(clouds_, name) || find_named(boxes_, name) || find_named(spheres_, name);
+  }
+  std::vector<std::string> obstacle_names() const {
+    std::vector<std::string> names;
+    for (const auto& e : clouds_) names.push_back(e.name);
+    for (const auto& e : boxes_) names.push_back(e.name);
+    for (const auto& e : spheres_) names.push_back(e.name);
+    return names;
+  }
+  /// The obstacle cloud of that name, or nullptr.
+  const SphereCloud* cloud(const std::string& name) const {
+    const auto* e = find_named(clouds_, name);
+    return e ? &e->cloud : nullptr;
+  }
+
+  /// Lets robot `link` touch the obstacle `name` (e.g. the fingers and the object being grasped). Kept by name:
+  /// it applies to an obstacle added later under that name, and to held objects of that name.
+  void allow_contact(const std::string& name, int link, bool allowed = true) {
+    require_link(link, "allow_contact link");
+    if (allowed) allowed_[name].insert(link);
+    else if (auto it = allowed_.find(name); it != allowed_.end()) it->second.erase(link);
+    auto apply = [&](auto& entries) {
+      for (auto& e : entries)
+        if (e.name == name) e.allowed[link] = allowed ? 1 : 0;
+    };
+    apply(clouds_);
+    apply(boxes_);
+    apply(spheres_);
+    rebuild_sphere_arrays();
+  }
+  bool contact_allowed(const std::string& name, int link) const {
+    const auto it = allowed_.find(name);
+    return it != allowed_.end() && it->second.count(link) > 0;
+  }
+
+  // ---- held objects ---------------------------------------------------------------------------------------
+  /// Attaches a held object: its points (3 x N in the object frame, each a sphere of `radius`) move rigidly with
+  /// `link` at link_T_object. It is checked against every obstacle and every robot link except `link`, the links in
+  /// allowed_links (e.g. the fingers) and the links allowed by allow_contact(name, link). Replaces a held object of
+  /// the same name.
+  void attach(const std::string& name, const Eigen::Matrix3Xd& object_points, double radius, int link,
+              const se3::Pose& link_T_object, const std::vector<int>& allowed_links = {}) {
+    require_link(link, "attach link");
+    se3::require_pose(link_T_object, "attach link_T_object");
+    if (!std::isfinite(radius) || !(radius > 0.0)) detail::fail("held object '" + name + "': radius must be positive");
+    for (Eigen::Index i = 0; i < object_points.cols(); ++i)
+      if (!object_points.col(i).allFinite())
+        detail::fail("held object '" + name + "': point " + std::to_string(i) + " contains NaN or infinite values");
+    for (int l : allowed_links) require_link(l, "attach allowed link");
+    detach(name);
+    Attachment a;
+    a.name = name;
+    a.link = link;
+    a.link_T_object = link_T_object;
+    a.object_points = object_points;
+    a.radius = radius;
+    a.allowed.assign(num_links_, 0);
+    a.allowed[link] = 1;
+    for (int l : allowed_links) a.allowed[l] = 1;
+    cover_with_spheres(a);
+    attached_.push_back(std::move(a));
+  }
+  /// The grasp step: removes the obstacle cloud `name` from the world and attaches it to `link`, where the robot
+  /// is at configuration q (the cloud keeps its points and radius; the object frame is the link frame).
+  void attach_cloud(const std::string& name, const Configuration& q, int link, const std::vector<int>& allowed_links = {}) {
+    const auto* e = find_named(clouds_, name);
+    if (!e) detail::fail("attach_cloud: no obstacle cloud named '" + name + "'");
+    require_link(link, "attach_cloud link");
+    const se3::Pose link_T_world = se3::inverse(link_pose(q, link));
+    const Eigen::Matrix3Xd link_points = link_T_world * e->cloud.points();
+    const double radius = e->cloud.radius();
+    remove(name);
+    attach(name, link_points, radius, link, se3::Pose::Identity(), allowed_links);
+  }
+  /// Drops a held object (it leaves the scene); false when nothing of that name was held.
+  bool detach(const std::string& name) { return erase_named(attached_, name); }
+  /// The release step: detaches `name` and adds it back as an obstacle cloud where it is at configuration q.
+  void detach_to_world(const std::string& name, const Configuration& q) {
+    const auto it = std::find_if(attached_.begin(), attached_.end(), [&](const auto& a) { return a.name == name; });
+    if (it == attached_.end()) detail::fail("detach_to_world: nothing named '" + name + "' is held");
+    const Eigen::Matrix3Xd world_points = (link_pose(q, it->link) * it->link_T_object) * it->object_points;
+    const double radius = it->radius;
+    attached_.erase(it);
+    add_cloud(name, world_points, radius);
+  }
+  bool holds(const std::string& name) const { return find_named(attached_, name) != nullptr; }
+  /// Number of spheres covering the held object (its per-check cost).
+  std::size_t attached_sphere_count(const std::string& name) const {
+    const auto* a = find_named(attached_, name);
+    return a ? a->cover_radius.size() : 0;
+  }
+
+  // ---- queries (collision::ValidityChecker) -----------------------------------------------------------------
+  bool valid(const Configuration& q) const { return !check<false>(q, nullptr); }
+
+  bool motion_valid(const Configuration& a, const Configuration& b, double resolution) const {
+    std::uint64_t states = 0;
+    return motion_valid(a, b, resolution, states);
+  }
+  bool motion_valid(const Configuration& a, const Configuration& b, double resolution, std::uint64_t& states) const {
+    if (!(resolution > 0.0)) detail::fail("motion_valid resolution must be positive");
+    return motion_valid_by_bisection(a, b, effective_resolution(a, b, resolution),
+                                     [this](const Configuration& q) { return valid(q); }, states);
+  }
+
+  /// The joint-space step used for the motion a -> b: the given resolution, made finer where needed so that
+  /// sum_i |b_i - a_i| lever_i / n <= max_sphere_step (lever_i bounds how fast joint i moves any sphere, m/rad).
+  double effective_resolution(const Configuration& a, const Configuration& b, double resolution) const {
+    if (!(settings_.max_sphere_step > 0.0)) return resolution;
+    const Configuration delta = b - a;
+    const double sweep = delta.cwiseAbs().dot(lever_);
+    const double length = delta.norm();
+    if (!(sweep > 0.0) || !(length > 0.0)) return resolution;
+    return std::min(resolution, length * settings_.max_sphere_step / sweep);
+  }
+  /// Per-joint bound on sphere speed, metres per radian (estimated at construction; see refresh_robot).
+  const Configuration& lever_arms() const { return lever_; }
+
+  /// The first contact found at q (the reason q is invalid), or nothing when q is valid.
+  std::optional<Contact> first_contact(const Configuration& q) const {
+    Contact c;
+    if (check<true>(q, &c)) return c;
+    return std::nullopt;
+  }
+
+  /// world_T_link at q (forward kinematics of one link).
+  se3::Pose link_pose(const Configuration& q, int link) const {
+    auto& ws = workspace();
+    ws.link_poses.resize(num_links_);
+    robot_.link_poses(q, ws.link_poses);
+    return ws.link_poses[link];
+  }
+
+ private:
+  struct CloudEntry {
+    std::string name;
+    SphereCloud cloud;
+    std::vector<char> allowed;  ///< per robot link: contact allowed
+  };
+  struct BoxEntry {
+    std::string name;
+    Box box;
+    BoxQuery query;
+    std::vector<char> allowed;
+  };
+  struct SphereEntry {
+    std::string name;
+    Sphere sphere;
+    std::vector<char> allowed;
+  };
+  struct Attachment {
+    std::string name;
+    int link = 0;
+    se3::Pose link_T_object = se3::Pose::Identity();
+    Eigen::Matrix3Xd object_points;
+    double radius = 0.0;
+    std::vector<char> allowed;                  ///< robot links it may touch
+    std::vector<Eigen::Vector3d> cover_center;  ///< link frame
+    std::vector<double> cover_radius;
+    Eigen::Vector3d bound_center = Eigen::Vector3d::Zero();  ///< link frame
+    double bound_radius = 0.0;
+  };
+  struct Workspace {
+    std::vector<se3::Pose> link_poses;
+    std::vector<LinkFrame> frames;
+    std::vector<Eigen::Vector3d> centers;         ///< robot sphere centres, world frame (valid where ready)
+    std::vector<char> centers_ready;              ///< per link: centres computed for this configuration
+    std::vector<Eigen::Vector3d> bound_centers;   ///< link bound centres, world frame
+    std::vector<Eigen::Vector3d> attached_centers;
+  };
+  static Workspace& workspace() {
+    thread_local Workspace ws;
+    return ws;
+  }
+
+  template <class Entry>
+  static const Entry* find_named(const std::vector<Entry>& v, const std::string& name) {
+    for (const auto& e : v)
+      if (e.name == name) return &e;
+    return nullptr;
+  }
+  template <class Entry>
+  static bool erase_named(std::vector<Entry>& v, const std::string& name) {
+    const auto it = std::find_if(v.begin(), v.end(), [&](const Entry& e) { return e.name == name; });
+    if (it == v.end()) return false;
+    v.erase(it);
+    return true;
+  }
+  std::vector<char> allowed_mask(const std::string& name) const {
+    std::vector<char> mask(num_links_, 0);
+    if (const auto it = allowed_.find(name); it != allowed_.end())
+      for (int l : it->second)
+        if (l < num_links_) mask[l] = 1;
+    return mask;
+  }
+  void require_link(int link, const char* what) const {
+    if (link < 0 || link >= num_links_)
+      detail::fail(std::string(what) + " = " + std::to_string(link) + " is not a link of the robot (0.." +
+                   std::to_string(num_links_ - 1) + ")");
+  }
+
+  /// lever_i = 1.5 * max over 256 seeded random configurations of max_s |d c_s / d q_i| (finite differences),
+  /// the most any sphere centre moves per radian of joint i. Robot-agnostic; the factor covers unsampled poses.
+  void estimate_lever_arms() {
+    const int dof = robot_.dof();
+    lever_ = Configuration::Zero(dof);
+    Rng rng(0x5eed);
+    std::vector<se3::Pose> poses(num_links_), moved(num_links_);
+    constexpr double kStep = 1e-4;
+    for (int sample = 0; sample < 256; ++sample) {
+      const Configuration q = robot_.random_configuration(rng);
+      robot_.link_poses(q, poses);
+      for (int j = 0; j < dof; ++j) {
+        Configuration qj = q;
+        qj[j] += (qj[j] + kStep <= robot_.upper_limits()[j]) ? kStep : -kStep;
+        robot_.link_poses(qj, moved);
+        double speed = 0.0;
+        for (int l : links_with_spheres_)
+          for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i)
+            speed = std::max(speed, (moved[l] * local_center_[i] - poses[l] * local_center_[i]).norm() / kStep);
+        lever_[j] = std::max(lever_[j], speed);
+      }
+    }
+    lever_ *= 1.5;
+  }
+
+  /// Conservative cover of a held cloud: one sphere per occupied voxel, centred at the mean of its points, with a
+  /// radius reaching its farthest point sphere. Every point sphere lies inside a cover sphere.
+  void cover_with_spheres(Attachment& a) const {
+    const double v = settings_.attached_voxel_size;
+    std::map<std::tuple<long, long, long>, std::vector<Eigen::Index>> voxels;
+    for (Eigen::Index i = 0; i < a.object_points.cols(); ++i) {
+      const Eigen::Vector3d& p = a.object_points.col(i);
+      voxels[{static_cast<long>(std::floor(p.x() / v)), static_cast<long>(std::floor(p.y() / v)),
+              static_cast<long>(std::floor(p.z() / v))}]
+          .push_back(i);
+    }
+    a.cover_center.clear();
+    a.cover_radius.clear();
+    for (const auto& [key, members] : voxels) {
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (auto i : members) mean += a.object_points.col(i);
+      mean /= static_cast<double>(members.size());
+      double r = 0.0;
+      for (auto i : members) r = std::max(r, (a.object_points.col(i) - mean).norm());
+      a.cover_center.push_back(a.link_T_object * mean);
+      a.cover_radius.push_back(r + a.radius);
+    }
+    if (a.cover_center.empty()) return;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& c : a.cover_center) centroid += c;
+    centroid /= static_cast<double>(a.cover_center.size());
+    double r = 0.0;
+    for (std::size_t i = 0; i < a.cover_center.size(); ++i)
+      r = std::max(r, (a.cover_center[i] - centroid).norm() + a.cover_radius[i]);
+    a.bound_center = centroid;
+    a.bound_radius = r;
+  }
+
+  /// Does robot sphere (c, r) on `link` meet an obstacle not allowed for that link? With kReport, names it.
+  template <bool kReport>
+  bool sphere_hits_obstacles(const Eigen::Vector3d& c, double r, int link, std::string* obstacle) const {
+    if (const int k = first_sphere_hit(c, r, link); k >= 0) {
+      if constexpr (kReport) *obstacle = spheres_[k].name;
+      return true;
+    }
+    for (const auto& e : boxes_) {
+      if (e.allowed[link]) continue;
+      if (e.query.intersects_sphere(c, r)) {
+        if constexpr (kReport) *obstacle = e.name;
+        return true;
+      }
+    }
+    for (const auto& e : clouds_) {
+      if (e.allowed[link]) continue;
+      if (e.cloud.collides(c, r)) {
+        if constexpr (kReport) *obstacle = e.name;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  /// Obstacle spheres as padded structure-of-arrays, so that one robot sphere is tested against four at a time.
+  void rebuild_sphere_arrays() {
+    const std::size_t n = spheres_.size(), padded = (n + 3) / 4 * 4;
+    osx_.assign(padded, 1e30);  // padding: far away, radius 0, never hit
+    osy_.assign(padded, 1e30);
+    osz_.assign(padded, 1e30);
+    osr_.assign(padded, 0.0);
+    spheres_allowed_ = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      osx_[i] = spheres_[i].sphere.center.x();
+      osy_[i] = spheres_[i].sphere.center.y();
+      osz_[i] = spheres_[i].sphere.center.z();
+      osr_[i] = spheres_[i].sphere.radius;
+      for (char a : spheres_[i].allowed) spheres_allowed_ = spheres_allowed_ || a;
+    }
+  }
+  /// Writes the indices of the obstacle spheres meeting (c, r) that `link` may not touch; returns their number.
+  int gather_sphere_candidates(const Eigen::Vector3d& c, double r, int link, int* out) const {
+    int count = 0;
+    const std::size_t n = osr_.size();
+    for (std::size_t i = 0; i < n; i += 4) {
+      unsigned hit = 0;
+      for (std::size_t j = 0; j < 4; ++j) {
+        const double dx = osx_[i + j] - c.x(), dy = osy_[i + j] - c.y(), dz = osz_[i + j] - c.z();
+        const double reach = r + osr_[i + j];
+        hit |= static_cast<unsigned>(dx * dx + dy * dy + dz * dz <= reach * reach) << j;
+      }
+      for (std::size_t j = 0; hit && j < 4; ++j)
+        if ((hit >> j) & 1u) {
+          const std::size_t k = i + j;
+          if (!spheres_allowed_ || !spheres_[k].allowed[link]) out[count++] = static_cast<int>(k);
+        }
+    }
+    return count;
+  }
+
+  /// Index of an obstacle sphere meeting (c, r) that `link` may not touch (link < 0: none allowed), or -1.
+  int first_sphere_hit(const Eigen::Vector3d& c, double r, int link) const {
+    const std::size_t n = osr_.size();
+    const double* xs = osx_.data();
+    const double* ys = osy_.data();
+    const double* zs = osz_.data();
+    const double* rs = osr_.data();
+    for (std::size_t i = 0; i < n; i += 4) {
+      unsigned hit = 0;
+      for (std::size_t j = 0; j < 4; ++j) {
+        const double dx = xs[i + j] - c.x(), dy = ys[i + j] - c.y(), dz = zs[i + j] - c.z();
+        const double reach = r + rs[i + j];
+        hit |= static_cast<unsigned>(dx * dx + dy * dy + dz * dz <= reach * reach) << j;
+      }
+      if (!hit) continue;
+      for (std::size_t j = 0; j < 4; ++j)
+        if ((hit >> j) & 1u) {
+          const std::size_t k = i + j;
+          if (!spheres_allowed_ || link < 0 || !spheres_[k].allowed[link]) return static_cast<int>(k);
+        }
+    }
+    return -1;
+  }
+
+  /// Link-level prefilter: true when the link's bound sphere surely clears every obstacle not allowed for it.
+  bool bound_clear(const Eigen::Vector3d& c, double r, int link) const {
+    if (first_sphere_hit(c, r, link) >= 0) return false;
+    for (const auto& e : boxes_) {
+      if (e.allowed[link]) continue;
+      if (e.query.intersects_sphere(c, r)) return false;
+    }
+    for (const auto& e : clouds_) {
+      if (e.allowed[link]) continue;
+      if (!e.cloud.surely_free(c, r)) return false;
+    }
+    return true;
+  }
+
+  /// The whole check; returns true on the first contact found (written to *out when kReport).
+  template <bool kReport>
+  bool check(const Configuration& q, Contact* out) const {
+    if (q.size() != robot_.dof()) detail::fail("configuration has " + std::to_string(q.size()) + " joints, the robot " +
+                                               std::to_string(robot_.dof()));
+    const Configuration lo = robot_.lower_limits(), hi = robot_.upper_limits();
+    if (!q.allFinite() || (q.array() < lo.array()).any() || (q.array() > hi.array()).any()) {
+      if constexpr (kReport) out->kind = Contact::Kind::kJointLimits;
+      return true;
+    }
+    auto& ws = workspace();
+    ws.frames.resize(num_links_);
+    ws.centers.resize(radius_.size());
+    ws.bound_centers.resize(num_links_);
+    LinkKinematics<R>::compute(robot_, q, ws.link_poses, ws.frames);
+    ws.centers_ready.assign(num_links_, 0);
+    for (int l : links_with_spheres_) ws.bound_centers[l] = ws.frames[l].R * bound_local_center_[l] + ws.frames[l].t;
+    // Sphere centres are computed per link on first use: most links of a valid configuration never need them.
+    auto ensure_centers = [&](int l) {
+      if (ws.centers_ready[l]) return;
+      ws.centers_ready[l] = 1;
+      const Eigen::Matrix3d& Rl = ws.frames[l].R;
+      const Eigen::Vector3d& tl = ws.frames[l].t;
+      for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) ws.centers[i] = Rl * local_center_[i] + tl;
+    };
+    const bool any_obstacle = !spheres_.empty() || !boxes_.empty() || !clouds_.empty();
+
+    // Robot spheres against obstacles, distal links first (they meet obstacles most). Each link's bound picks
+    // the obstacles worth testing (a few of the spheres, the boxes it touches, the clouds the grid cannot clear);
+    // only those are tested against the link's spheres.
+    if (any_obstacle) {
+      constexpr std::size_t kMaxCandidates = 64;
+      int sphere_candidates[kMaxCandidates];
+      int box_candidates[kMaxCandidates];
+      int cloud_candidates[kMaxCandidates];
+      const bool gather = spheres_.size() <= kMaxCandidates && boxes_.size() <= kMaxCandidates &&
+                          clouds_.size() <= kMaxCandidates;
+      for (auto it = links_with_spheres_.rbegin(); it != links_with_spheres_.rend(); ++it) {
+        const int l = *it;
+        const Eigen::Vector3d& bc = ws.bound_centers[l];
+        const double br = bound_radius_[l];
+        if (!gather) {  // many obstacles: the plain path
+          if (bound_clear(bc, br, l)) continue;
+          ensure_centers(l);
+          for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
+            std::string* name = nullptr;
+            if constexpr (kReport) name = &out->obstacle;
+            if (sphere_hits_obstacles<kReport>(ws.centers[i], radius_[i], l, name)) {
+              if constexpr (kReport) {
+                out->kind = Contact::Kind::kObstacle;
+                out->link = l;
+                out->sphere = original_index_[i];
+              }
+              return true;
+            }
+          }
+          continue;
+        }
+        const int ns = gather_sphere_candidates(bc, br, l, sphere_candidates);
+        int nb = 0, nc = 0;
+        for (std::size_t k = 0; k < boxes_.size(); ++k)
+          if (!boxes_[k].allowed[l] && boxes_[k].query.intersects_sphere(bc, br)) box_candidates[nb++] = static_cast<int>(k);
+        for (std::size_t k = 0; k < clouds_.size(); ++k)
+          if (!clouds_[k].allowed[l] && !clouds_[k].cloud.surely_free(bc, br)) cloud_candidates[nc++] = static_cast<int>(k);
+        if (ns + nb + nc == 0) continue;
+        ensure_centers(l);
+        for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
+          const Eigen::Vector3d& c = ws.centers[i];
+          const double r = radius_[i];
+          const std::string* hit = nullptr;
+          for (int j = 0; j < ns && !hit; ++j) {
+            const int k = sphere_candidates[j];
+            const double dx = osx_[k] - c.x(), dy = osy_[k] - c.y(), dz = osz_[k] - c.z(), reach = r + osr_[k];
+            if (dx * dx + dy * dy + dz * dz <= reach * reach) hit = &spheres_[k].name;
+          }
+          for (int j = 0; j < nb && !hit; ++j)
+            if (boxes_[box_candidates[j]].query.intersects_sphere(c, r)) hit = &boxes_[box_candidates[j]].name;
+          for (int j = 0; j < nc && !hit; ++j)
+            if (clouds_[cloud_candidates[j]].cloud.collides(c, r)) hit = &clouds_[cloud_candidates[j]].name;
+          if (hit) {
+            if constexpr (kReport) {
+              out->kind = Contact::Kind::kObstacle;
+              out->link = l;
+              out->sphere = original_index_[i];
+              out->obstacle = *hit;
+            }
+            return true;
+          }
+        }
+      }
+    }
+
+    // Held objects against obstacles and against the robot links they may not touch.
+    for (const auto& a : attached_) {
+      const Eigen::Matrix3d& Rl = ws.frames[a.link].R;
+      const Eigen::Vector3d& tl = ws.frames[a.link].t;
+      const Eigen::Vector3d bound_c = Rl * a.bound_center + tl;
+      ws.attached_centers.resize(a.cover_center.size());
+      for (std::size_t i = 0; i < a.cover_center.size(); ++i) ws.attached_centers[i] = Rl * a.cover_center[i] + tl;
+      const int own_link = a.link;
+      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius, a.name)) {
+        for (std::size_t i = 0; i < a.cover_center.size(); ++i) {
+          std::string* name = nullptr;
+          if constexpr (kReport) name = &out->obstacle;
+          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i], a.name, name)) {
+            if constexpr (kReport) {
+              out->kind = Contact::Kind::kAttachedObstacle;
+              out->link = own_link;
+              out->sphere = static_cast<int>(i);
+              out->attached = a.name;
+            }
+            return true;
+          }
+        }
+      }
+      for (int l : links_with_spheres_) {
+        if (a.allowed[l] || contact_allowed(a.name, l)) continue;
+        const double reach = a.bound_radius + bound_radius_[l];
+        if ((bound_c - ws.bound_centers[l]).squaredNorm() > reach * reach) continue;
+        ensure_centers(l);
+        for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
+          const double reach_i = a.bound_radius + radius_[i];
+          if ((bound_c - ws.centers[i]).squaredNorm() > reach_i * reach_i) continue;
+          for (std::size_t k = 0; k < a.cover_center.size(); ++k) {
+            const double r2 = a.cover_radius[k] + radius_[i];
+            if ((ws.attached_centers[k] - ws.centers[i]).squaredNorm() <= r2 * r2) {
+              if constexpr (kReport) {
+                out->kind = Contact::Kind::kAttachedRobot;
+                out->link = own_link;
+                out->sphere = static_cast<int>(k);
+                out->other_link = l;
+                out->attached = a.name;
+              }
+              return true;
+            }
+          }
+        }
+      }
+    }
+
+    // Self-collision over the non-excluded link pairs, behind the pair of link bounds.
+    if (settings_.self_collision) {
+      for (const auto& [la, lb] : self_pairs_) {
+        const double reach = bound_radius_[la] + bound_radius_[lb];
+        if ((ws.bound_centers[la] - ws.bound_centers[lb]).squaredNorm() > reach * reach) continue;
+        ensure_centers(la);
+        ensure_centers(lb);
+        for (int i = link_begin_[la]; i < link_begin_[la + 1]; ++i) {
+          const double reach_i = radius_[i] + bound_radius_[lb];
+          if ((ws.centers[i] - ws.bound_centers[lb]).squaredNorm() > reach_i * reach_i) continue;
+          for (int j = link_begin_[lb]; j < link_begin_[lb + 1]; ++j) {
+            const double rij = radius_[i] + radius_[j];
+            if ((ws.centers[i] - ws.centers[j]).squaredNorm() <= rij * rij) {
+              if constexpr (kReport) {
+                out->kind = Contact::Kind::kSelf;
+                out->link = la;
+                out->sphere = original_index_[i];
+                out->other_link = lb;
+              }
+              return true;
+            }
+          }
+        }
+      }
+    }
+    return false;
+  }
+
+  bool bound_clear_attached(const Eigen::Vector3d& c, double r, const std::string& held) const {
+    for (const auto& e : spheres_) {
+      if (pair_allowed(held, e.name)) continue;
+      const double reach = r + e.sphere.radius;
+      if ((c - e.sphere.center).squaredNorm() <= reach * reach) return false;
+    }
+    for (const auto& e : boxes_) {
+      if (pair_allowed(held, e.name)) continue;
+      if (e.query.intersects_sphere(c, r)) return false;
+    }
+    for (const auto& e : clouds_) {
+      if (pair_allowed(held, e.name)) continue;
+      if (!e.cloud.surely_free(c, r)) return false;
+    }
+    return true;
+  }
+
+  template <bool kReport>
+  bool attached_hits_obstacles(const Eigen::Vector3d& c, double r, const std::string& held, std::string* obstacle) const {
+    for (const auto& e : spheres_) {
+      if (pair_allowed(held, e.name)) continue;
+      const double reach = r + e.sphere.radius;
+      if ((c - e.sphere.center).squaredNorm() <= reach * reach) {
+        if constexpr (kReport) *obstacle = e.name;
+        return true;
+      }
+    }
+    for (const auto& e : boxes_) {
+      if (pair_allowed(held, e.name)) continue;
+      if (e.query.intersects_sphere(c, r)) {
+        if constexpr (kReport) *obstacle = e.name;
+        return true;
+      }
+    }
+    for (const auto& e : clouds_) {
+      if (pair_allowed(held, e.name)) continue;
+      if (e.cloud.collides(c, r)) {
+        if constexpr (kReport) *obstacle = e.name;
+        return true;
+      }
+    }
+    return false;
+  }
+
+ public:
+  /// Lets the held object `held` touch the obstacle `obstacle` (e.g. a mug resting on the support it is lifted
+  /// from, or inserted against a shelf). Kept by name, like allow_contact.
+  void allow_held_contact(const std::string& held, const std::string& obstacle, bool allowed = true) {
+    if (allowed) held_allowed_.insert({held, obstacle});
+    else held_allowed_.erase({held, obstacle});
+  }
+
+ private:
+  bool pair_allowed(const std::string& held, const std::string& obstacle) const {
+    return !held_allowed_.empty() && held_allowed_.count({held, obstacle}) > 0;
+  }
+
+  R robot_;
+  SceneSettings settings_;
+  int num_links_ = 0;
+  std::vector<int> link_begin_;
+  std::vector<Eigen::Vector3d> local_center_;
+  std::vector<double> radius_;
+  std::vector<int> original_index_;
+  std::vector<Eigen::Vector3d> bound_local_center_;
+  std::vector<double> bound_radius_;
+  std::vector<int> links_with_spheres_;
+  std::vector<std::pair<int, int>> self_pairs_;
+  Configuration lever_;
+  std::vector<CloudEntry> clouds_;
+  std::vector<BoxEntry> boxes_;
+  std::vector<SphereEntry> spheres_;
+  std::vector<double> osx_, osy_, osz_, osr_;
+  bool spheres_allowed_ = false;
+  std::vector<Attachment> attached_;
+  std::map<std::string, std::set<int>> allowed_;
+  std::set<std::pair<std::string, std::string>> held_allowed_;
+};
+
+}  // namespace nodtamp::collision

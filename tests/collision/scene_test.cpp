@@ -1,0 +1,279 @@
+// Scene: fast kinematics, self-collision table, agreement with a naive reference check, attachments, contacts.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <random>
+
+#include "nodtamp/collision/fcl_checker.hpp"
+#include "nodtamp/collision/scene.hpp"
+#include "nodtamp/robot/panda.hpp"
+#include "nodtamp/robot/planar_arm.hpp"
+
+using namespace nodtamp;
+using collision::Scene;
+using robot::PandaArm;
+using Q = PandaArm::Configuration;
+
+namespace {
+
+const double kCage[14][3] = {{0.55, 0, 0.25},    {0.35, 0.35, 0.25},  {0, 0.55, 0.25},   {-0.55, 0, 0.25},
+                             {-0.35, -0.35, 0.25}, {0, -0.55, 0.25},  {0.35, -0.35, 0.25}, {0.35, 0.35, 0.8},
+                             {0, 0.55, 0.8},     {-0.35, 0.35, 0.8},  {-0.55, 0, 0.8},   {-0.35, -0.35, 0.8},
+                             {0, -0.55, 0.8},    {0.35, -0.35, 0.8}};
+
+Q cage_goal() {
+  Q q;
+  q << 2.35, 1, 0, -0.8, 0, 2.5, 0.785;
+  return q;
+}
+
+std::string numbered(const char* prefix, int i) {
+  std::string s(prefix);
+  s += std::to_string(i);
+  return s;
+}
+
+Eigen::Matrix3Xd block_cloud(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int n, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Eigen::Matrix3Xd p(3, n);
+  for (int i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) p(a, i) = lo[a] + (hi[a] - lo[a]) * u(rng);
+  return p;
+}
+
+// Naive reference: every robot sphere against every obstacle, every non-excluded sphere pair.
+bool reference_valid(const PandaArm& arm, const Q& q, const std::vector<collision::Sphere>& spheres,
+                     const std::vector<collision::Box>& boxes, const Eigen::Matrix3Xd& cloud, double cloud_r) {
+  std::array<se3::Pose, PandaArm::kNumLinks> T;
+  arm.link_poses(q, T);
+  const auto rs = arm.collision_spheres();
+  std::vector<Eigen::Vector3d> c(rs.size());
+  for (std::size_t i = 0; i < rs.size(); ++i) c[i] = T[rs[i].link] * rs[i].center;
+  for (std::size_t i = 0; i < rs.size(); ++i) {
+    for (const auto& s : spheres)
+      if ((c[i] - s.center).norm() <= rs[i].radius + s.radius) return false;
+    for (const auto& b : boxes)
+      if (collision::BoxQuery(b).intersects_sphere(c[i], rs[i].radius)) return false;
+    for (Eigen::Index k = 0; k < cloud.cols(); ++k)
+      if ((c[i] - cloud.col(k)).norm() <= rs[i].radius + cloud_r) return false;
+    for (std::size_t j = i + 1; j < rs.size(); ++j)
+      if (!arm.self_collision_excluded(rs[i].link, rs[j].link) && (c[i] - c[j]).norm() <= rs[i].radius + rs[j].radius)
+        return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST(LinkKinematics, PandaFastPathMatchesLinkPoses) {
+  Rng rng(1);
+  PandaArm arm(se3::random_pose(rng), 0.03);
+  std::array<se3::Pose, PandaArm::kNumLinks> T;
+  std::vector<collision::LinkFrame> frames(PandaArm::kNumLinks);
+  std::vector<se3::Pose> scratch;
+  for (int k = 0; k < 200; ++k) {
+    const Q q = arm.random_configuration(rng);
+    arm.link_poses(q, T);
+    collision::LinkKinematics<PandaArm>::compute(arm, q, scratch, frames);
+    for (int l = 0; l < PandaArm::kNumLinks; ++l) {
+      ASSERT_LT((frames[l].R - T[l].linear()).cwiseAbs().maxCoeff(), 1e-12) << "link " << l;
+      ASSERT_LT((frames[l].t - T[l].translation()).cwiseAbs().maxCoeff(), 1e-12) << "link " << l;
+    }
+  }
+}
+
+TEST(Scene, PandaReferenceConfigurationsAreSelfCollisionFree) {
+  Scene<PandaArm> scene{PandaArm{}};
+  for (const Q& q : {PandaArm::ready(), cage_goal()}) {
+    const auto contact = scene.first_contact(q);
+    EXPECT_FALSE(contact.has_value()) << contact->describe();
+  }
+  // The exclusion table leaves 30 link pairs to check; none of them touches at ready.
+  EXPECT_EQ(scene.self_collision_pairs().size(), 30u);
+}
+
+TEST(Scene, CageStartAndGoalAreValidAndTheCageBlocksSomething) {
+  Scene<PandaArm> scene{PandaArm{}};
+  for (int i = 0; i < 14; ++i)
+    scene.add_sphere(numbered("cage", i), Eigen::Vector3d(kCage[i][0], kCage[i][1], kCage[i][2]), 0.2);
+  EXPECT_TRUE(scene.valid(PandaArm::ready()));
+  EXPECT_TRUE(scene.valid(cage_goal()));
+  Rng rng(2);
+  int invalid = 0;
+  for (int k = 0; k < 500; ++k) invalid += !scene.valid(scene.robot().random_configuration(rng));
+  EXPECT_GT(invalid, 100);
+}
+
+TEST(Scene, AgreesWithNaiveReferenceOnRandomConfigurations) {
+  std::mt19937_64 rng(5);
+  const Eigen::Matrix3Xd cloud = block_cloud({0.3, -0.3, 0.0}, {0.6, 0.3, 0.5}, 3000, rng);
+  std::vector<collision::Sphere> spheres = {{Eigen::Vector3d(-0.4, 0.3, 0.6), 0.15}};
+  se3::Pose table_pose = se3::Pose::Identity();
+  table_pose.translation() = Eigen::Vector3d(0.0, 0.0, -0.1);
+  std::vector<collision::Box> boxes = {{table_pose, Eigen::Vector3d(1.0, 1.0, 0.02)}};
+  Scene<PandaArm> scene{PandaArm{}};
+  scene.add_cloud("blocks", cloud, 0.01);
+  scene.add_sphere("ball", spheres[0].center, spheres[0].radius);
+  scene.add_box("table", boxes[0]);
+  Rng qrng(9);
+  int valid = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const Q q = scene.robot().random_configuration(qrng);
+    const bool expected = reference_valid(scene.robot(), q, spheres, boxes, cloud, 0.01);
+    ASSERT_EQ(scene.valid(q), expected) << "configuration " << q.transpose();
+    valid += expected;
+  }
+  EXPECT_GT(valid, 100);
+  EXPECT_LT(valid, 2900);
+}
+
+TEST(Scene, ReportsWhatCollides) {
+  Scene<PandaArm> scene{PandaArm{}};
+  std::array<se3::Pose, PandaArm::kNumLinks> T;
+  scene.robot().link_poses(PandaArm::ready(), T);
+  Eigen::Matrix3Xd one(3, 1);
+  one.col(0) = T[PandaArm::kHand] * Eigen::Vector3d(0.0, 0.0, 0.03);  // inside the hand's sphere row
+  scene.add_cloud("mug", one, 0.01);
+  auto c = scene.first_contact(PandaArm::ready());
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->kind, collision::Contact::Kind::kObstacle);
+  EXPECT_EQ(c->obstacle, "mug");
+  EXPECT_NE(c->describe().find("mug"), std::string::npos);
+  Q out = PandaArm::ready();
+  out[3] = 0.5;  // above q_max[3] = -0.0698
+  ASSERT_TRUE(scene.first_contact(out).has_value());
+  EXPECT_EQ(scene.first_contact(out)->kind, collision::Contact::Kind::kJointLimits);
+  EXPECT_FALSE(scene.valid(out));
+}
+
+TEST(Scene, NamedCloudsAddRemoveAndAllowedContacts) {
+  Scene<PandaArm> scene{PandaArm{}};
+  const Q q = PandaArm::ready();
+  std::array<se3::Pose, PandaArm::kNumLinks> T;
+  scene.robot().link_poses(q, T);
+  // A point right at the left fingertip sphere.
+  Eigen::Matrix3Xd at_finger(3, 1);
+  at_finger.col(0) = T[PandaArm::kLeftFinger] * Eigen::Vector3d(0, 0.015, 0.022);
+  scene.add_cloud("mug", at_finger, 0.002);
+  EXPECT_FALSE(scene.valid(q));
+  scene.allow_contact("mug", PandaArm::kLeftFinger);
+  EXPECT_TRUE(scene.valid(q));
+  scene.allow_contact("mug", PandaArm::kLeftFinger, false);
+  EXPECT_FALSE(scene.valid(q));
+  EXPECT_TRUE(scene.contains("mug"));
+  EXPECT_TRUE(scene.remove("mug"));
+  EXPECT_FALSE(scene.remove("mug"));
+  EXPECT_TRUE(scene.valid(q));
+  scene.add_cloud("empty", Eigen::Matrix3Xd(3, 0), 0.01);  // empty = free space
+  EXPECT_TRUE(scene.valid(q));
+  Eigen::Matrix3Xd nan = Eigen::Matrix3Xd::Zero(3, 3);
+  nan(0, 1) = std::nan("");
+  EXPECT_THROW(scene.add_cloud("bad", nan, 0.01), InvalidArgument);
+  EXPECT_FALSE(scene.contains("bad"));
+}
+
+TEST(Scene, HeldObjectMovesWithTheHand) {
+  Scene<PandaArm> scene{PandaArm{}};
+  const Q q = PandaArm::ready();
+  const se3::Pose world_T_tool = scene.robot().tool_pose(q);
+  // A small "mug" cloud between the fingers, in the world, attached at q.
+  std::mt19937_64 rng(4);
+  // 10 cm across the finger direction (hand y): through between the open finger spheres.
+  Eigen::Matrix3Xd mug = block_cloud({-0.02, -0.05, -0.02}, {0.02, 0.05, 0.02}, 600, rng);
+  mug = world_T_tool * mug;
+  scene.add_cloud("mug", mug, 0.003);
+  EXPECT_FALSE(scene.valid(q));  // the fingers' region overlaps the mug before the grasp
+  const std::vector<int> hand_links = {PandaArm::kHand, PandaArm::kLeftFinger, PandaArm::kRightFinger};
+  scene.attach_cloud("mug", q, PandaArm::kHand, hand_links);
+  EXPECT_FALSE(scene.contains("mug"));
+  EXPECT_TRUE(scene.holds("mug"));
+  EXPECT_GT(scene.attached_sphere_count("mug"), 0u);
+  EXPECT_TRUE(scene.valid(q));
+  // A box the held object (not the arm) runs into: at ready the tool points down; the box top is 2 cm below the
+  // TCP, beyond the fingertips (1.2 cm) but inside the mug (2.3 cm).
+  se3::Pose shelf = se3::Pose::Identity();
+  shelf.translation() = world_T_tool.translation() - Eigen::Vector3d(0, 0, 0.05);
+  scene.add_box("shelf", shelf, Eigen::Vector3d(0.03, 0.03, 0.03));
+  const auto c = scene.first_contact(q);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->kind, collision::Contact::Kind::kAttachedObstacle) << c->describe();
+  EXPECT_EQ(c->obstacle, "shelf");
+  scene.allow_held_contact("mug", "shelf");
+  EXPECT_TRUE(scene.valid(q));
+  scene.remove("shelf");
+  // Release: the cloud goes back to the world where the hand left it.
+  scene.detach_to_world("mug", q);
+  EXPECT_TRUE(scene.contains("mug"));
+  EXPECT_LT((scene.cloud("mug")->points() - mug).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_THROW(scene.detach_to_world("mug", q), InvalidArgument);
+}
+
+TEST(Scene, HeldObjectAgainstTheArm) {
+  Scene<PandaArm> scene{PandaArm{}};
+  const Q q = PandaArm::ready();
+  // A rod held by the hand, reaching back along -z of the hand, through link6/link7: arm contact.
+  Eigen::Matrix3Xd rod(3, 20);
+  for (int i = 0; i < 20; ++i) rod.col(i) = Eigen::Vector3d(0.0, 0.0, -0.02 - 0.015 * i);
+  scene.attach("rod", rod, 0.005, PandaArm::kHand, se3::Pose::Identity(),
+               {PandaArm::kLeftFinger, PandaArm::kRightFinger});
+  const auto c = scene.first_contact(q);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->kind, collision::Contact::Kind::kAttachedRobot) << c->describe();
+  EXPECT_TRUE(scene.detach("rod"));
+  EXPECT_TRUE(scene.valid(q));
+}
+
+TEST(Scene, FingerOpeningMovesTheFingers) {
+  Scene<PandaArm> scene{PandaArm{}};
+  const Q q = PandaArm::ready();
+  std::array<se3::Pose, PandaArm::kNumLinks> T;
+  scene.robot().link_poses(q, T);
+  // A point just outside the open left finger's sphere; closing the hand moves the finger away.
+  Eigen::Matrix3Xd p(3, 1);
+  p.col(0) = T[PandaArm::kLeftFinger] * Eigen::Vector3d(0, 0.015, 0.022);
+  scene.add_cloud("thing", p, 0.001);
+  EXPECT_FALSE(scene.valid(q));
+  scene.set_finger_opening(0.0);
+  EXPECT_TRUE(scene.valid(q));
+  EXPECT_THROW(scene.set_finger_opening(0.2), InvalidArgument);
+}
+
+TEST(Scene, PlanarArmIsAScene) {
+  Scene<robot::PlanarArm<3>> scene{robot::PlanarArm<3>({0.3, 0.3, 0.3})};
+  static_assert(collision::CountingValidityChecker<Scene<robot::PlanarArm<3>>>);
+  robot::PlanarArm<3>::Configuration q = robot::PlanarArm<3>::Configuration::Zero();
+  EXPECT_TRUE(scene.valid(q));  // straight arm along x
+  scene.add_sphere("post", Eigen::Vector3d(0.6, 0.0, 0.0), 0.05);
+  EXPECT_FALSE(scene.valid(q));
+  q[0] = 1.0;
+  EXPECT_TRUE(scene.valid(q));
+  // Folded back onto itself: link 1 against link 3 (not adjacent) collide.
+  robot::PlanarArm<3>::Configuration folded(0.0, 2.9, 2.9);
+  const auto c = scene.first_contact(folded);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->kind, collision::Contact::Kind::kSelf);
+}
+
+TEST(FclChecker, AgreesWithSceneWithoutSelfCollision) {
+  std::mt19937_64 rng(11);
+  const Eigen::Matrix3Xd cloud = block_cloud({0.3, -0.3, 0.0}, {0.6, 0.3, 0.5}, 500, rng);
+  collision::SceneSettings settings;
+  settings.self_collision = false;
+  Scene<PandaArm> scene(PandaArm{}, settings);
+  collision::FclChecker<PandaArm> fcl_checker{PandaArm{}};
+  scene.add_cloud("blocks", cloud, 0.01);
+  fcl_checker.add_cloud(cloud, 0.01);
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d c(kCage[i][0], kCage[i][1], kCage[i][2] + 0.3);
+    scene.add_sphere(numbered("s", i), c, 0.1);
+    fcl_checker.add_sphere(c, 0.1);
+  }
+  Rng qrng(3);
+  int disagreements = 0;
+  for (int k = 0; k < 1000; ++k) {
+    const Q q = scene.robot().random_configuration(qrng);
+    disagreements += scene.valid(q) != fcl_checker.valid(q);
+  }
+  // FCL's sphere-sphere test has its own tolerance; exact ties are measure-zero with random configurations.
+  EXPECT_EQ(disagreements, 0);
+}
