@@ -53,7 +53,7 @@ TEST(NdfOptimize, SelfRecoveryOnPAndOnMovedP) {
     const Features z = descriptor::features_at(field, shape, X, T_star);
     OptimizeSettings settings;
     settings.seed = static_cast<std::uint64_t>(c);
-    settings.num_starts = 30;  // each start finds T* about 1 time in 4 (docs/descriptor.md)
+    // The default settings (10 starts, each screened from 32 candidates): the target configuration.
     const auto r = optimize::optimize(field, shape, X, z, settings);
     ok += close(r.world_T_local, T_star, 0.002, 2 * kDeg);
     total_time += r.time_s;
@@ -63,7 +63,7 @@ TEST(NdfOptimize, SelfRecoveryOnPAndOnMovedP) {
     const auto moved = field.encode(test::transform(R, cloud));
     const auto r2 = optimize::optimize(field, moved, X, z, settings);
     ok_moved += close(r2.world_T_local, R * T_star, 0.002, 2 * kDeg);
-    EXPECT_EQ(r.starts.size(), 30u);
+    EXPECT_EQ(r.starts.size(), 10u);
   }
   std::printf("self-recovery %d/%d, moved %d/%d, mean %.2f ms, worst %.2f ms\n", ok, cases, ok_moved, cases,
               1e3 * total_time / cases, 1e3 * worst_time);

@@ -364,10 +364,11 @@ class AnalyticField {
     return level;
   }
 
-  /// Calls fn(j, y - p_j, |y - p_j|^2) for every point j of the level with |y - p_j| < h.
+  /// Calls fn(begin, end) for the contiguous point ranges (rows of 3 cells along x) of the 27 cells around y,
+  /// which hold every point within h (cells are >= h). A version that skips rows farther than h and clips each
+  /// row to the ball's chord measured slower (more index arithmetic than it saves on ~100 candidates).
   template <class Fn>
-  static void for_each_neighbor(const Level& level, const Eigen::Vector3d& y, Fn&& fn) {
-    const double h2 = level.h * level.h;
+  static void for_each_range(const Level& level, const Eigen::Vector3d& y, Fn&& fn) {
     int idx[3];
     for (int a = 0; a < 3; ++a) {
       const double g = (y[a] - level.origin[a]) * level.inv_cell;
@@ -381,14 +382,23 @@ class AnalyticField {
         const int row = (z * level.dims[1] + yy) * level.dims[0];
         const int begin = level.cell_start[static_cast<std::size_t>(row + x0)];
         const int end = level.cell_start[static_cast<std::size_t>(row + x1) + 1];
-        for (int jj = begin; jj < end; ++jj) {
-          const auto j = static_cast<std::size_t>(jj);
-          const Eigen::Vector3d d(y.x() - level.px[j], y.y() - level.py[j], y.z() - level.pz[j]);
-          const double r2 = d.squaredNorm();
-          if (r2 < h2) fn(j, d, r2);
-        }
+        if (begin < end) fn(begin, end);
       }
     }
+  }
+
+  /// Calls fn(j, y - p_j, |y - p_j|^2) for every point j of the level with |y - p_j| < h.
+  template <class Fn>
+  static void for_each_neighbor(const Level& level, const Eigen::Vector3d& y, Fn&& fn) {
+    const double h2 = level.h * level.h;
+    for_each_range(level, y, [&](int begin, int end) {
+      for (int jj = begin; jj < end; ++jj) {
+        const auto j = static_cast<std::size_t>(jj);
+        const Eigen::Vector3d d(y.x() - level.px[j], y.y() - level.py[j], y.z() - level.pz[j]);
+        const double r2 = d.squaredNorm();
+        if (r2 < h2) fn(j, d, r2);
+      }
+    });
   }
 
   std::vector<char> all_levels() const { return std::vector<char>(settings_.levels.size(), 1); }
@@ -491,22 +501,9 @@ class AnalyticField {
   template <bool kJacobian>
   static LevelSums level_sums(const Level& level, const Eigen::Vector3d& y) {
     LevelSums sums;
-    int idx[3];
-    for (int a = 0; a < 3; ++a) {
-      const double g = (y[a] - level.origin[a]) * level.inv_cell;
-      if (g < -1.0 || g >= level.dims[a] + 1.0) return sums;  // the ball cannot reach the grid
-      idx[a] = static_cast<int>(std::floor(g));
-    }
-    const int x0 = std::max(idx[0] - 1, 0), x1 = std::min(idx[0] + 1, level.dims[0] - 1);
-    if (x0 > x1) return sums;
-    for (int z = std::max(idx[2] - 1, 0); z <= std::min(idx[2] + 1, level.dims[2] - 1); ++z) {
-      for (int yy = std::max(idx[1] - 1, 0); yy <= std::min(idx[1] + 1, level.dims[1] - 1); ++yy) {
-        const int row = (z * level.dims[1] + yy) * level.dims[0];
-        const int begin = level.cell_start[static_cast<std::size_t>(row + x0)];
-        const int end = level.cell_start[static_cast<std::size_t>(row + x1) + 1];
-        if (begin < end) accumulate_range<kJacobian>(level, y.x(), y.y(), y.z(), begin, end, sums);
-      }
-    }
+    for_each_range(level, y, [&](int begin, int end) {
+      accumulate_range<kJacobian>(level, y.x(), y.y(), y.z(), begin, end, sums);
+    });
     return sums;
   }
 

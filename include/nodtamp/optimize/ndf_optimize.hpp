@@ -61,9 +61,16 @@ struct OptimizeSettings {
   Loss loss = Loss::kL2;
   double l1_epsilon = 1e-3;       // smoothing of |r| for Loss::kL1
   Method method = Method::kAuto;
-  int coarse_queries = 32;        // queries per start in the coarse stage (random subset); 0 = all
+  int coarse_queries = 16;        // queries per start in the coarse stage (random subset); 0 = all
   int coarse_iterations = 16;     // per start in the coarse stage; the worse half is dropped halfway
-  int refine_starts = 2;          // best coarse starts refined on all queries (a warm start is always refined)
+  // Each random start is the best of this many random candidate poses by their coarse cost (one features-only
+  // evaluation each on the coarse subset): cheap screening that lifts the per-start success rate.
+  int start_candidates = 32;
+  int refine_starts = 2;          // best coarse starts refined (a warm start is always refined)
+  // The fine stage runs on a seeded random subset of this many queries (all features; 0 = all queries), then
+  // `polish_iterations` more iterations on all queries; the reported cost is always on all queries.
+  int refine_queries = 128;
+  int polish_iterations = 0;
   int max_iterations = 30;        // per start in the fine stage
   double start_translation_radius = 0.5;        // start translations uniform in a ball: radius x scale ...
   std::optional<Eigen::Vector3d> start_center;  // ... about the centre; defaults from a ShapeWithExtent
@@ -153,7 +160,10 @@ struct Problem {
   /// cost and (with derivatives) gradient and Gauss-Newton Hessian in the right-perturbation tangent at T.
   Eval evaluate_gn(const se3::Pose& T) requires descriptor::DescriptorFieldWithJacobian<Field> {
     place(T);
-    field->forward(*shape, world, features, workspace);
+    if constexpr (descriptor::FieldWithSelectiveForward<Field>)
+      field->forward_selected(*shape, world, features, workspace, feature_weight, true);  // skips unweighted rows
+    else
+      field->forward(*shape, world, features, workspace);
     const Eigen::MatrixXd& jac = field->jacobian(workspace);
     *query_evaluations += local.cols();
     const Eigen::Index m = local.cols(), d = target.rows();
@@ -185,6 +195,19 @@ struct Problem {
     e.gradient *= inv_m;
     e.hessian *= inv_m;
     return e;
+  }
+
+  /// cost only (features without Jacobians when the field can skip them).
+  double evaluate_cost(const se3::Pose& T) {
+    place(T);
+    if constexpr (descriptor::FieldWithSelectiveForward<Field>)
+      field->forward_selected(*shape, world, features, workspace, feature_weight, false);
+    else
+      field->forward(*shape, world, features, workspace);
+    *query_evaluations += local.cols();
+    double c = 0.0;
+    for (Eigen::Index i = 0; i < local.cols(); ++i) c += residual_cost(i, nullptr, nullptr);
+    return c / static_cast<double>(local.cols());
   }
 
   /// cost and gradient from forward + backward (any field).
@@ -247,8 +270,10 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
   const int num_random = warm_start ? settings.num_starts_with_warm : settings.num_starts;
   if (num_random + (warm_start ? 1 : 0) == 0) detail::fail("optimize: no starts (num_starts = 0 and no warm start)");
   if (settings.coarse_queries < 0 || settings.coarse_iterations < 0 || settings.max_iterations < 0 ||
-      settings.refine_starts < 1)
-    detail::fail("optimize: coarse_queries, coarse_iterations, max_iterations must be >= 0 and refine_starts >= 1");
+      settings.refine_starts < 1 || settings.start_candidates < 1 || settings.refine_queries < 0 ||
+      settings.polish_iterations < 0)
+    detail::fail("optimize: coarse_queries, coarse_iterations, max_iterations, refine_queries, polish_iterations "
+                 "must be >= 0, refine_starts and start_candidates >= 1");
   if (settings.loss == Loss::kL1 && !(settings.l1_epsilon > 0.0)) detail::fail("optimize: l1_epsilon must be > 0");
   if (!(settings.time_limit_s > 0.0)) detail::fail("optimize: time_limit_s must be > 0");
 
@@ -306,17 +331,20 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
                  " finite non-negative values, not all zero");
   auto fine = make_problem(all, ones);
   const bool use_coarse = settings.coarse_queries > 0 && settings.coarse_queries < m;
-  std::vector<Eigen::Index> subset;
-  if (use_coarse) {
-    // A seeded random subset: it samples the query volume like the whole set (a farthest-point subset would pick
-    // the box's corners, far from the surface, where the fine features are flat).
-    Rng subset_rng(settings.seed ^ 0x9e3779b97f4a7c15ULL);
-    std::vector<Eigen::Index> perm = all;
-    std::shuffle(perm.begin(), perm.end(), subset_rng);
-    subset.assign(perm.begin(), perm.begin() + settings.coarse_queries);
-    std::sort(subset.begin(), subset.end());
-  }
-  auto coarse = make_problem(use_coarse ? subset : all, coarse_weight);
+  const bool use_mid = settings.refine_queries > 0 && settings.refine_queries < m;
+  // Seeded random subsets (the coarse one inside the refinement one): they sample the query volume like the whole
+  // set (a farthest-point subset would pick the box's corners, far from the surface, where the fine features are
+  // flat).
+  Rng subset_rng(settings.seed ^ 0x9e3779b97f4a7c15ULL);
+  std::vector<Eigen::Index> perm = all;
+  std::shuffle(perm.begin(), perm.end(), subset_rng);
+  auto prefix = [&](Eigen::Index count) {
+    std::vector<Eigen::Index> idx(perm.begin(), perm.begin() + count);
+    std::sort(idx.begin(), idx.end());
+    return idx;
+  };
+  auto coarse = make_problem(use_coarse ? prefix(settings.coarse_queries) : all, coarse_weight);
+  auto mid = make_problem(use_mid ? prefix(settings.refine_queries) : all, ones);
 
   // ---- one iteration of the chosen method on one start; returns false when the start has stopped
   auto evaluate = [&](detail_opt::Problem<Field>& prob, detail_opt::StartState& st, const se3::Pose& T) {
@@ -426,7 +454,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
   if constexpr (descriptor::FieldWithCenterHint<Field> && descriptor::ShapeWithExtent<typename Field::Shape>) {
     if (num_random > 0 && settings.use_center_hint) center_local = field.locate_center(shape, local_points, target);
   }
-  for (int k = 0; k < num_random; ++k) {
+  auto random_start = [&] {
     const Eigen::Matrix3d R = so3::random_rotation(rng);
     Eigen::Vector3d t;
     if (center_local) {
@@ -436,10 +464,22 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       dir.normalize();
       t = center + dir * (settings.start_translation_radius * scale * std::cbrt(unit(rng)));
     }
+    return se3::make_pose(R, t);
+  };
+  for (int k = 0; k < num_random; ++k) {
+    se3::Pose T = random_start();
+    if (settings.start_candidates > 1 && settings.coarse_iterations > 0) {
+      double best = coarse.evaluate_cost(T);
+      for (int c = 1; c < settings.start_candidates; ++c) {
+        const se3::Pose candidate = random_start();
+        const double cost = coarse.evaluate_cost(candidate);
+        if (cost < best) best = cost, T = candidate;
+      }
+    }
     states.push_back({});
-    states.back().T = se3::make_pose(R, t);
+    states.back().T = T;
     result.starts.push_back({});
-    result.starts.back().initial_pose = states.back().T;
+    result.starts.back().initial_pose = T;
   }
   const int n_starts = static_cast<int>(states.size());
 
@@ -490,18 +530,30 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     const int s = order[k];
     auto& st = states[s];
     auto& stats = result.starts[s];
-    begin(fine, st);
+    begin(mid, st);
     stats.refined = true;
     if (!timed_out) {
       for (int it = 0; it < settings.max_iterations; ++it) {
-        const bool more = step(fine, st);
+        const bool more = step(mid, st);
         ++stats.iterations;
         if (!more) break;
         if (out_of_time()) { timed_out = true; break; }
       }
     }
+    bool converged = st.converged;
+    if (use_mid && settings.polish_iterations > 0 && !timed_out) {
+      begin(fine, st);
+      for (int it = 0; it < settings.polish_iterations; ++it) {
+        const bool more = step(fine, st);
+        ++stats.iterations;
+        if (!more) break;
+        if (out_of_time()) { timed_out = true; break; }
+      }
+    } else if (use_mid) {
+      st.cost = fine.evaluate_cost(st.T);  // the cost on all queries, features only
+    }
     stats.final_cost = st.cost;
-    stats.converged = st.converged;
+    stats.converged = converged;
     if (st.cost < result.cost) {
       result.cost = st.cost;
       result.world_T_local = st.T;
