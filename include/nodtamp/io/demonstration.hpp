@@ -106,8 +106,8 @@ struct Reader {
 /// Writes the demonstration; S of every step must hold a pose for each name in `frames`.
 inline void write_demonstration(std::ostream& os, const DemonstrationFile& f) {
   const auto& d = f.demonstration;
-  if (d.name.empty() || d.name.find_first_of(" \t\n") != std::string::npos) detail::fail("demonstration name must be one word");
-  if (!(d.rate_hz > 0.0)) detail::fail("demonstration rate_hz must be > 0");
+  if (d.name.empty() || d.name.find_first_of(" \t\n") != std::string::npos) nodtamp::detail::fail("demonstration name must be one word");
+  if (!(d.rate_hz > 0.0)) nodtamp::detail::fail("demonstration rate_hz must be > 0");
   os << std::setprecision(17);
   os << "nodtamp_demonstration 1\nname " << d.name << "\nrate_hz " << d.rate_hz << "\nframes " << f.frames.size();
   for (const auto& n : f.frames) os << ' ' << n;
@@ -126,12 +126,12 @@ inline void write_demonstration(std::ostream& os, const DemonstrationFile& f) {
     const auto& s = d.steps[i];
     for (const std::string* w : {&s.label, &s.object, &s.frame})
       if (w->empty() || w->find_first_of(" \t\n") != std::string::npos)
-        detail::fail("demonstration step " + std::to_string(i) + ": labels must be single words");
+        nodtamp::detail::fail("demonstration step " + std::to_string(i) + ": labels must be single words");
     os << s.label << ' ' << s.object << ' ' << s.frame << ' ' << s.gripper;
     detail_demo::write_pose(os, s.world_T_ee_target);
     for (const auto& n : f.frames) {
       const auto it = s.world_T_frames.find(n);
-      if (it == s.world_T_frames.end()) detail::fail("demonstration step " + std::to_string(i) + " has no pose for '" + n + "'");
+      if (it == s.world_T_frames.end()) nodtamp::detail::fail("demonstration step " + std::to_string(i) + " has no pose for '" + n + "'");
       detail_demo::write_pose(os, it->second);
     }
     os << '\n';

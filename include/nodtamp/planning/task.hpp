@@ -3,7 +3,7 @@
 /// The task layer (beyond the paper, which takes the skeleton as given): a goal such as "mug_a in the cabinet,
 /// mug_b in a bin" becomes plan skeletons: which skill types, on which objects, in what order.
 ///
-/// A placement "o in g" becomes two slots, grasp(o, ee) then place(o, g). The candidates of a slot are the
+/// A placement "o in g" becomes two slots, grasp(o, ee) then place(o, g); "pick o" (no target) the grasp alone. The candidates of a slot are the
 /// library's skills whose object category is o's and whose frame is the hand (grasp) or a fixture of g's category
 /// (place). Objects are ordered by the caller's order first; `skeleton_orders` also yields the other orders, so a
 /// policy can fall back to them when a plan turns out infeasible.
@@ -20,7 +20,7 @@ namespace nodtamp::planning {
 
 struct Placement {
   std::string object;  ///< a movable object of the scene, e.g. "mug_a"
-  std::string target;  ///< a fixture of the scene, e.g. "cabinet" or "bin_2"
+  std::string target;  ///< a fixture of the scene, e.g. "cabinet" or "bin_2"; empty: pick it up and hold it lifted
 };
 
 struct Goal {
@@ -51,7 +51,7 @@ inline Skeleton make_skeleton(const std::vector<Placement>& ordered, const std::
   if (ordered.empty()) detail::fail("task: the goal has no placements");
   Skeleton skeleton;
   for (const Placement& p : ordered) {
-    if (p.object.empty() || p.target.empty()) detail::fail("task: a placement needs an object and a target");
+    if (p.object.empty()) detail::fail("task: a placement needs an object");
     const std::string object_category = category_of(scene_categories, p.object);
     const std::string target_category = category_of(scene_categories, p.target);
     SkeletonSlot grasp{true, p.object, "", {}}, place{false, p.object, p.target, {}};
@@ -63,9 +63,10 @@ inline Skeleton make_skeleton(const std::vector<Placement>& ordered, const std::
     }
     if (grasp.candidates.empty())
       detail::fail("task: no grasp skill in the library for objects of category '" + object_category + "'");
+    skeleton.push_back(grasp);
+    if (p.target.empty()) continue;  // pick and hold: the grasp alone
     if (place.candidates.empty())
       detail::fail("task: no skill in the library places a '" + object_category + "' into a '" + target_category + "'");
-    skeleton.push_back(grasp);
     skeleton.push_back(place);
   }
   return skeleton;

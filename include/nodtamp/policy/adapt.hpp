@@ -22,13 +22,27 @@
 
 namespace nodtamp::policy {
 
+/// The contact step of a skill: the first step whose gripper command differs from the one before (a grasp
+/// closing, a release opening), else the last step.
+inline std::size_t contact_index(const skills::Skill& skill) {
+  for (std::size_t t = 1; t < skill.gripper.size(); ++t)
+    if (std::abs(skill.gripper[t] - skill.gripper[t - 1]) > 0.5) return t;
+  return skill.size() == 0 ? 0 : skill.size() - 1;
+}
+
 /// The scene-graph entry G[o] for an object held by the hand.
 struct Attachment {
   se3::Pose world_T_ee_grasp = se3::Pose::Identity();  ///< hand pose when the object was grasped
 };
 
 struct AdaptSettings {
-  optimize::OptimizeSettings first_step{};  ///< the first step: cold, many random starts
+  /// The contact step: cold, many random starts (it anchors the whole chain, so it gets more than the default).
+  optimize::OptimizeSettings first_step = [] {
+    optimize::OptimizeSettings s;
+    s.num_starts = 30;
+    s.refine_starts = 4;
+    return s;
+  }();
   optimize::OptimizeSettings next_steps = [] {
     optimize::OptimizeSettings s;
     s.num_starts_with_warm = 0;  // warm start only: consecutive steps differ little
@@ -38,6 +52,9 @@ struct AdaptSettings {
   /// Optimize every `stride`-th step (and the last); steps in between follow the demonstration rigidly relative to
   /// their nearest optimized neighbours. 1 optimizes every step, as the paper does.
   int stride = 1;
+  /// A warm-started step whose optimum lies farther than this from the demonstrated motion is replaced by it.
+  double max_step_deviation = 0.01;           ///< m
+  double max_step_rotation_deviation = 0.15;  ///< rad
   std::uint64_t seed = 0;
 };
 
@@ -45,9 +62,10 @@ struct AdaptedSkill {
   std::vector<se3::Pose> world_T_ee;  ///< one target per skill step
   std::vector<double> gripper;        ///< the skill's gripper commands
   std::vector<se3::Pose> world_T_frame_estimate;  ///< T_z per step (where f sits relative to the observed cloud)
-  double first_cost = 0.0;            ///< optimization cost of the first step
+  double first_cost = 0.0;            ///< optimization cost of the anchor (contact) step, solved cold
   double mean_cost = 0.0;
   int optimizations = 0;
+  int rejected_steps = 0;             ///< warm steps replaced by the demonstrated motion
   long long query_evaluations = 0;
   double time_s = 0.0;
 };
@@ -70,30 +88,53 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   const std::size_t n = skill.size();
   std::vector<se3::Pose> T_z(n);
   std::vector<char> optimized(n, 0);
-  std::optional<se3::Pose> warm;
   double cost_sum = 0.0;
-  for (std::size_t t = 0; t < n; t += static_cast<std::size_t>(settings.stride)) {
-    optimize::OptimizeSettings s = warm ? settings.next_steps : settings.first_step;
+  // The chain of warm starts begins at the contact step, where the hand is nearest the object and the features
+  // pin the pose down best; far from the object (the start of an approach) a near-symmetric object leaves the
+  // pose ambiguous, and a chain started there inherits the ambiguity.
+  const std::size_t anchor = std::min(contact_index(skill), n - 1);
+  auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
+    optimize::OptimizeSettings s = from ? settings.next_steps : settings.first_step;
     s.seed = settings.seed * 7919 + t;
-    const auto r = optimize::optimize(field, object_shape, frame_queries, z[t], s, warm);
+    // Warm start: the previous solution moved by the demonstrated motion between the two steps.
+    std::optional<se3::Pose> prediction;
+    if (from) prediction = T_z[*from] * se3::inverse(skill.object_T_frame[*from]) * skill.object_T_frame[t];
+    const auto r = optimize::optimize(field, object_shape, frame_queries, z[t], s, prediction);
     T_z[t] = r.world_T_local;
+    if (prediction) {
+      // Where the features are weak (far from the object) a step can jump to another basin; the demonstrated
+      // motion is the better guess there.
+      const auto d = se3::distance(*prediction, r.world_T_local);
+      if (d.translation > settings.max_step_deviation || d.rotation > settings.max_step_rotation_deviation) {
+        T_z[t] = *prediction;
+        ++out.rejected_steps;
+      }
+    }
     optimized[t] = 1;
-    warm = r.world_T_local;
     if (out.optimizations == 0) out.first_cost = r.cost;
     cost_sum += r.cost;
     ++out.optimizations;
     out.query_evaluations += r.query_evaluations;
-    if (t + static_cast<std::size_t>(settings.stride) >= n && t != n - 1) t = n - 1 - static_cast<std::size_t>(settings.stride);
+  };
+  run(anchor, std::nullopt);
+  const std::size_t stride = static_cast<std::size_t>(settings.stride);
+  for (std::size_t last = anchor; last + 1 < n;) {  // forward from the anchor
+    const std::size_t t = std::min(last + stride, n - 1);
+    run(t, last);
+    last = t;
+  }
+  for (std::size_t last = anchor; last > 0;) {  // backward from the anchor
+    const std::size_t t = last >= stride ? last - stride : 0;
+    run(t, last);
+    last = t;
   }
   // Steps skipped by the stride: carry the demonstrated motion relative to the previous optimized step,
   // T_z(t) = T_z(k) * o_T_f(k)^-1 * o_T_f(t).
-  std::size_t last = 0;
   for (std::size_t t = 0; t < n; ++t) {
-    if (optimized[t]) {
-      last = t;
-      continue;
-    }
-    T_z[t] = T_z[last] * se3::inverse(skill.object_T_frame[last]) * skill.object_T_frame[t];
+    if (optimized[t]) continue;
+    std::size_t k = t;  // nearest optimized step towards the anchor
+    while (!optimized[k]) k = k < anchor ? k + 1 : k - 1;
+    T_z[t] = T_z[k] * se3::inverse(skill.object_T_frame[k]) * skill.object_T_frame[t];
   }
   for (std::size_t t = 0; t < n; ++t) {
     se3::Pose world_T_ee;

@@ -59,6 +59,9 @@ struct Skill {
 
 struct SegmentationSettings {
   std::vector<std::string> motion_labels = {"transit", "transfer"};  ///< replaced by motion planning, not skills
+  /// Labels that continue the preceding segment when object and frame agree (a retreat after a release belongs
+  /// to the placement: it is how the hand leaves the object it just let go).
+  std::vector<std::string> continuation_labels = {"retreat"};
   int trim_steps = 50;  ///< keep the trim_steps steps nearest to the contact (paper 4.3); <= 0 keeps all
 };
 
@@ -98,9 +101,12 @@ inline std::vector<Skill> segment(const Demonstration& demo, const std::map<std:
   while (begin < demo.steps.size()) {
     const DemoStep& first = demo.steps[begin];
     std::size_t end = begin + 1;
-    while (end < demo.steps.size() && demo.steps[end].label == first.label && demo.steps[end].object == first.object &&
-           demo.steps[end].frame == first.frame)
-      ++end;
+    auto continues = [&](const DemoStep& s) {
+      if (s.object != first.object || s.frame != first.frame) return false;
+      return s.label == first.label || std::find(settings.continuation_labels.begin(), settings.continuation_labels.end(),
+                                                 s.label) != settings.continuation_labels.end();
+    };
+    while (end < demo.steps.size() && continues(demo.steps[end])) ++end;
     const bool motion = std::find(settings.motion_labels.begin(), settings.motion_labels.end(), first.label) !=
                         settings.motion_labels.end();
     if (!motion) {

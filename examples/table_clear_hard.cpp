@@ -1,0 +1,65 @@
+// The main example: TableClearHard planned with NOD-TAMP and executed in the reference world.
+// One test mug goes into the cabinet through its side opening, another into a bin. The planner sees only
+// segmented point clouds; the executor checks every step against the true meshes.
+//
+//   table_clear_hard [--seed S] [--out DIR]
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "nodtamp/descriptor/analytic_field.hpp"
+#include "nodtamp/world/run_policy.hpp"
+
+int main(int argc, char** argv) {
+  using namespace nodtamp;
+  std::uint64_t seed = 3;
+  std::string out_dir = ".";
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::stoull(argv[++i]);
+    else if (!std::strcmp(argv[i], "--out") && i + 1 < argc) out_dir = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: table_clear_hard [--seed S] [--out DIR]\n");
+      return 2;
+    }
+  }
+  try {
+    const descriptor::AnalyticField field;
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    std::printf("Building the skill library from the two demonstrations on mug 0 (%s/demos)...\n", NODTAMP_SOURCE_DATA_DIR);
+    const auto library = policy::make_feature_library(
+        field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", settings.observation));
+    for (const auto& s : library.skills)
+      std::printf("  skill %-28s %-6s object %-4s frame %-8s %zu steps\n", s.name.c_str(), s.label.c_str(), s.category.c_str(),
+                  s.frame.c_str(), s.size());
+    const world::Task task = world::make_task(world::TaskKind::kTableClearHard, seed);
+    std::printf("\nTableClearHard, seed %llu: mug_a (test mug %d) -> cabinet, mug_b (test mug %d) -> bin\n",
+                static_cast<unsigned long long>(seed), task.mug_indices.at(0), task.mug_indices.at(1));
+    const auto trial = world::run_trial(task, field, library, settings);
+    std::printf("\nPlanning (%.0f ms in all: skill search %.1f ms, adaptation %.1f ms, motion planning %.1f ms; "
+                "observation %.0f ms):\n", trial.plan_ms, 1e3 * trial.plan.timings.search_s,
+                1e3 * trial.plan.timings.adapt_s, 1e3 * trial.plan.timings.motion_s, trial.observe_ms);
+    for (const auto& line : trial.plan.log) std::printf("  %s\n", line.c_str());
+    if (trial.plan.success) {
+      std::printf("\nChosen skills (uniform-cost search, feature cost %.4f):\n", trial.plan.skill_cost);
+      for (const auto& s : trial.plan.chosen_skills) std::printf("  %s\n", s.c_str());
+      std::printf("Plan: %zu segments\n", trial.plan.segments.size());
+      for (const auto& seg : trial.plan.segments)
+        std::printf("  %-14s %-28s %-6s %zu waypoints\n", policy::segment_kind_name(static_cast<int>(seg.kind)),
+                    seg.skill.c_str(), seg.object.c_str(), seg.path.size());
+    }
+    std::printf("\nExecution trace:\n");
+    for (const auto& e : trial.trace) std::printf("  step %5d: %s\n", e.step, e.what.c_str());
+    std::printf("\nOutcome: %s (%s)\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str());
+    const std::string svg_path = out_dir + "/table_clear_hard.svg";
+    std::ofstream svg(svg_path);
+    svg << viz::render_svg(world::picture_of(task, trial, "Ours"));
+    std::printf("Picture: %s\n", svg_path.c_str());
+    return 0;  // the outcome is printed above; a failed trial is a result, not an error of the example
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "table_clear_hard: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,547 @@
+#pragma once
+/// @file nodtamp_policy.hpp
+/// Algorithm 3 (NOD-TAMP-POLICY), computed offline as a whole plan: the task layer gives skeletons, the
+/// uniform-cost search gives skill plans in cost order, Algorithm 1 adapts each skill to the observed clouds,
+/// IK + RRT-Connect plan the transit and transfer motions between skills with the observed clouds as obstacles
+/// (the held object as an attached cloud), and the adapted hand poses are tracked by IK into joint waypoints.
+/// Beyond the paper: when IK, tracking or motion planning fails for a plan, the next-best plan is tried, then the
+/// next order of the goal's placements.
+///
+/// The baselines of paper 5.1 are configurations of the same code (MethodConfig):
+/// - NDF+: skill reasoning and motion planning, but only the key frame of each skill (the contact pose) is adapted
+///   and reached directly by the motion planner (which must ignore the touched object to reach it).
+/// - MimicGen+: demonstrated hand poses moved rigidly with the estimated object (or fixture) pose,
+///   T_obj_now T_obj_src^-1 T_src[t], no shape adaptation; motion planning between segments.
+/// - NSC: a random demonstration per skill slot, NDF adaptation, straight-line (Cartesian) transitions.
+/// - Ours(-MP): skill reasoning and adaptation, straight-line transitions instead of motion planning.
+/// - Ours(-SR): a random demonstration per slot, adaptation, motion planning.
+/// - Ours: all of it.
+/// Thread safety: plan_task only reads its inputs; several plans may run in parallel on shared const inputs.
+
+#include <chrono>
+#include <map>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "nodtamp/collision/scene.hpp"
+#include "nodtamp/descriptor/descriptor_field.hpp"
+#include "nodtamp/descriptor/query_points.hpp"
+#include "nodtamp/motion/motion_planner.hpp"
+#include "nodtamp/optimize/ndf_optimize.hpp"
+#include "nodtamp/planning/skill_cost.hpp"
+#include "nodtamp/planning/skill_search.hpp"
+#include "nodtamp/planning/task.hpp"
+#include "nodtamp/policy/adapt.hpp"
+#include "nodtamp/robot/ik.hpp"
+#include "nodtamp/skills/skill.hpp"
+
+namespace nodtamp::policy {
+
+enum class Method { kNdfPlus, kMimicGenPlus, kNsc, kOursNoMotionPlanning, kOursNoSkillReasoning, kOurs };
+inline constexpr Method kAllMethods[] = {Method::kNdfPlus, Method::kMimicGenPlus, Method::kNsc,
+                                         Method::kOursNoMotionPlanning, Method::kOursNoSkillReasoning, Method::kOurs};
+
+inline const char* to_string(Method m) {
+  switch (m) {
+    case Method::kNdfPlus: return "NDF+";
+    case Method::kMimicGenPlus: return "MimicGen+";
+    case Method::kNsc: return "NSC";
+    case Method::kOursNoMotionPlanning: return "Ours(-MP)";
+    case Method::kOursNoSkillReasoning: return "Ours(-SR)";
+    case Method::kOurs: return "Ours";
+  }
+  return "?";
+}
+
+enum class Adaptation {
+  kFeatureTrajectory,  ///< every step by NDF-OPTIMIZE (Algorithm 1)
+  kKeyFrame,           ///< only the contact step (NDF+)
+  kRigid,              ///< demonstrated poses moved rigidly with the estimated object pose (MimicGen)
+};
+
+struct MethodConfig {
+  bool skill_reasoning = true;  ///< uniform-cost search over skills; false: a seeded random skill per slot
+  bool motion_planning = true;  ///< RRT-Connect between skills; false: straight Cartesian interpolation
+  Adaptation adaptation = Adaptation::kFeatureTrajectory;
+  bool replan_on_failure = true;  ///< try the next-best plan when one fails (beyond the paper)
+};
+
+inline MethodConfig config_of(Method m) {
+  switch (m) {
+    case Method::kNdfPlus: return {true, true, Adaptation::kKeyFrame, true};
+    case Method::kMimicGenPlus: return {true, true, Adaptation::kRigid, true};
+    case Method::kNsc: return {false, false, Adaptation::kFeatureTrajectory, false};
+    case Method::kOursNoMotionPlanning: return {true, false, Adaptation::kFeatureTrajectory, true};
+    case Method::kOursNoSkillReasoning: return {false, true, Adaptation::kFeatureTrajectory, false};
+    case Method::kOurs: return {true, true, Adaptation::kFeatureTrajectory, true};
+  }
+  return {};
+}
+
+/// What the planner is given: segmented clouds and categories, never meshes or poses of movable objects.
+struct Observation {
+  std::map<std::string, descriptor::Points> clouds;  ///< per segmented object and fixture, world frame
+  planning::Categories categories;                   ///< name -> category ("mug_a" -> "mug")
+  std::map<std::string, se3::Pose> fixtures;         ///< poses of the static fixtures (bins, cabinet): known
+  std::vector<std::pair<std::string, collision::Box>> boxes;  ///< known primitives, e.g. the table top
+};
+
+/// Query point sets of the library's frames: the hand (grasps) and one per placement skill (around where the
+/// object came to rest in the fixture frame), plus one per object category for NDF-ESTIMATE of object poses.
+struct QuerySets {
+  descriptor::Points hand;                           ///< in the tool frame
+  std::vector<descriptor::Points> per_skill;         ///< in each skill's frame f
+  std::map<std::string, descriptor::Points> object;  ///< per category, in the object frame
+};
+
+/// A skill library with its feature trajectories under one field.
+template <descriptor::DescriptorField Field>
+struct FeatureLibrary {
+  std::vector<skills::Skill> skills;
+  QuerySets queries;
+  std::vector<std::vector<descriptor::Features>> trajectories;  ///< Z per skill
+  std::vector<descriptor::Features> object_features;            ///< F(I | P_o) per skill, object queries
+};
+
+struct LibrarySettings {
+  Eigen::Vector3d hand_box_half_extents{0.012, 0.05, 0.03};  ///< around the fingers, tool frame
+  Eigen::Vector3d hand_box_center{0.0, 0.0, -0.015};
+  int hand_queries = 160;
+  double place_box_half_extent = 0.05;  ///< cube half edge around the resting object's centroid, frame f
+  int place_queries = 160;
+  double object_ball_radius = 0.06;     ///< for object pose estimates (MimicGen+)
+  int object_queries = 128;
+  std::uint64_t seed = 7;
+};
+
+/// Feature trajectories of every skill under `field` (the library's cost of switching fields).
+template <descriptor::DescriptorField Field>
+FeatureLibrary<Field> make_feature_library(const Field& field, std::vector<skills::Skill> library,
+                                           const LibrarySettings& settings = {}) {
+  if (library.empty()) detail::fail("make_feature_library: the skill library is empty");
+  FeatureLibrary<Field> out;
+  out.queries.hand = descriptor::box_query_points(settings.hand_box_half_extents, settings.hand_queries, settings.seed,
+                                                   settings.hand_box_center);
+  for (std::size_t k = 0; k < library.size(); ++k) {
+    const skills::Skill& s = library[k];
+    if (s.size() == 0) detail::fail("make_feature_library: skill '" + s.name + "' has no steps");
+    const auto shape = field.encode(s.object_cloud);
+    descriptor::Points frame_queries;
+    if (s.grasps()) {
+      frame_queries = out.queries.hand;
+    } else {
+      // Around the object's rest position in the fixture frame, at the end of the demonstration.
+      const Eigen::Vector3d centroid = s.object_cloud.rowwise().mean();
+      const Eigen::Vector3d center = se3::inverse(s.object_T_frame.back()) * centroid;
+      frame_queries = descriptor::box_query_points(Eigen::Vector3d::Constant(settings.place_box_half_extent),
+                                                    settings.place_queries, settings.seed + 1 + k, center);
+    }
+    out.queries.per_skill.push_back(frame_queries);
+    out.trajectories.push_back(skills::feature_trajectory(field, shape, s, frame_queries));
+    if (!out.queries.object.count(s.category)) {
+      const Eigen::Vector3d centroid = s.object_cloud.rowwise().mean();
+      out.queries.object[s.category] =
+          descriptor::ball_query_points(settings.object_ball_radius, settings.object_queries, settings.seed + 999, centroid);
+    }
+    out.object_features.push_back(
+        descriptor::features_at(field, shape, out.queries.object.at(s.category), se3::Pose::Identity()));
+  }
+  out.skills = std::move(library);
+  return out;
+}
+
+/// One piece of a plan, executed in order.
+template <class Configuration>
+struct PlanSegment {
+  enum class Kind { kMotion, kInterpolation, kSkill, kCloseGripper, kOpenGripper };
+  Kind kind = Kind::kMotion;
+  std::vector<Configuration> path;     ///< joint waypoints (motion, interpolation, skill)
+  std::vector<se3::Pose> hand_targets; ///< the tracked hand poses (skill, interpolation)
+  std::string skill, object;           ///< what it belongs to
+};
+
+inline const char* segment_kind_name(int kind) {
+  static const char* names[] = {"motion", "interpolation", "skill", "close gripper", "open gripper"};
+  return kind >= 0 && kind < 5 ? names[kind] : "?";
+}
+
+struct PolicySettings {
+  MethodConfig method{};
+  AdaptSettings adapt{};
+  motion::RrtConnectSettings rrt = [] {
+    motion::RrtConnectSettings s;
+    s.time_limit_s = 0.5;
+    return s;
+  }();
+  motion::GoalSamplingSettings goals = [] {
+    motion::GoalSamplingSettings s;
+    s.num_goals = 3;
+    s.max_ik_calls = 6;
+    s.ik.time_limit_s = 0.02;
+    return s;
+  }();
+  robot::IkSettings tracking_ik = [] {
+    robot::IkSettings s;
+    s.position_tolerance = 5e-4;
+    s.rotation_tolerance = 5e-3;
+    s.max_restarts = 1;  // warm-started from the previous waypoint: a restart would jump
+    s.max_iterations = 50;
+    return s;
+  }();
+  double max_tracking_joint_step = 0.35;  ///< rad between consecutive waypoints: more is a discontinuity
+  double cloud_radius = 0.005;            ///< each observed point is a sphere of this radius (paper 4.3)
+  int interpolation_steps = 20;           ///< straight-line transitions (no motion planning)
+  double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
+  double lift_height = 0.15;              ///< m: a pick without a target ends by lifting the hand this much
+  int lift_steps = 15;
+  int max_plans = 4;                      ///< skill plans tried per placement order
+  int max_orders = 2;                     ///< placement orders tried
+  int hand_link = 8;                      ///< the link held objects attach to (PandaArm::kHand)
+  std::vector<int> finger_links = {9, 10};  ///< links allowed to touch a held object
+  std::uint64_t seed = 0;
+};
+
+struct PolicyTimings {
+  double search_s = 0, adapt_s = 0, motion_s = 0, total_s = 0;
+};
+
+template <class Configuration>
+struct PolicyPlan {
+  bool success = false;
+  std::string failure;  ///< why no plan was found (the last plan's reason)
+  std::vector<PlanSegment<Configuration>> segments;
+  std::vector<std::string> chosen_skills;  ///< per skeleton slot
+  double skill_cost = 0.0;                 ///< the search cost of the chosen plan
+  int plans_tried = 0;
+  PolicyTimings timings;
+  std::vector<std::string> log;  ///< one line per decision, for people
+};
+
+namespace detail_policy {
+
+template <class Configuration>
+struct Simulation {
+  Configuration q;
+  std::optional<Attachment> held;  // the hand holds `held_object` since world_T_ee_grasp
+  std::string held_object;
+  std::vector<PlanSegment<Configuration>> segments;
+};
+
+inline std::vector<se3::Pose> straight_line(const se3::Pose& from, const se3::Pose& to, int steps) {
+  std::vector<se3::Pose> out;
+  for (int i = 1; i <= steps; ++i) out.push_back(se3::interpolate(from, to, static_cast<double>(i) / steps));
+  return out;
+}
+
+}  // namespace detail_policy
+
+/// Plans the whole task. `robot` is the arm at its real base; q_start its configuration now.
+template <robot::SphereRobot R, descriptor::DescriptorField Field>
+PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R::Configuration& q_start,
+                                                const Observation& observation, const planning::Goal& goal,
+                                                const Field& field, const FeatureLibrary<Field>& library,
+                                                const PolicySettings& settings = {}) {
+  using Configuration = typename R::Configuration;
+  using Segment = PlanSegment<Configuration>;
+  using Clock = std::chrono::steady_clock;
+  const auto t_begin = Clock::now();
+  auto seconds_since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  robot::require_configuration(robot, q_start, "plan_task start configuration");
+  for (const auto& [name, cloud] : observation.clouds) {
+    if (cloud.cols() < 1) detail::fail("plan_task: the observed cloud of '" + name + "' is empty");
+    detail::require_finite(cloud, ("plan_task: observed cloud of '" + name + "'").c_str());
+  }
+  for (const auto& p : goal.placements) {
+    if (!observation.clouds.count(p.object)) detail::fail("plan_task: no observed cloud for goal object '" + p.object + "'");
+    if (!p.target.empty() && !observation.fixtures.count(p.target)) detail::fail("plan_task: no known pose for goal target '" + p.target + "'");
+  }
+  PolicyPlan<Configuration> plan;
+  const MethodConfig& method = settings.method;
+
+  // Encode every movable object that a skill acts on, once.
+  std::map<std::string, typename Field::Shape> shapes;
+  for (const auto& p : goal.placements) shapes.emplace(p.object, field.encode(observation.clouds.at(p.object)));
+
+  planning::Categories demo_categories;
+  for (const auto& s : library.skills) demo_categories.emplace(s.frame, s.frame);
+
+  Rng random_choice(settings.seed * 31 + 17);
+  const auto orders = planning::skeleton_orders(goal, std::max(1, settings.max_orders));
+  for (const auto& order : orders) {
+    const planning::Skeleton skeleton = planning::make_skeleton(order, library.skills, observation.categories, demo_categories);
+    std::vector<int> sizes;
+    for (const auto& slot : skeleton) sizes.push_back(static_cast<int>(slot.candidates.size()));
+
+    const auto t_search = Clock::now();
+    planning::SkillTransitionCost<Field> transition(field, library.queries.hand);
+    planning::UniformCostSkillSearch search(
+        sizes,
+        [&](int slot, int a, int b) {
+          const auto& sa = library.skills[static_cast<std::size_t>(skeleton[static_cast<std::size_t>(slot)].candidates[static_cast<std::size_t>(a)])];
+          const auto& sb = library.skills[static_cast<std::size_t>(skeleton[static_cast<std::size_t>(slot) + 1].candidates[static_cast<std::size_t>(b)])];
+          return transition(sa, sb);
+        },
+        {.max_plans = std::max(1, settings.max_plans)});
+    plan.timings.search_s += seconds_since(t_search);
+
+    for (int attempt = 0; attempt < std::max(1, settings.max_plans); ++attempt) {
+      std::vector<int> choice;
+      double cost = 0.0;
+      const auto t_next = Clock::now();
+      if (method.skill_reasoning) {
+        const auto best = search.next();
+        plan.timings.search_s += seconds_since(t_next);
+        if (!best) break;
+        choice = best->choice;
+        cost = best->cost;
+      } else {
+        for (int n : sizes) choice.push_back(static_cast<int>(random_choice() % static_cast<std::uint64_t>(n)));
+      }
+      ++plan.plans_tried;
+      std::vector<const skills::Skill*> chosen;
+      std::vector<int> chosen_index;
+      std::string names;
+      for (std::size_t i = 0; i < skeleton.size(); ++i) {
+        const int k = skeleton[i].candidates[static_cast<std::size_t>(choice[i])];
+        chosen.push_back(&library.skills[static_cast<std::size_t>(k)]);
+        chosen_index.push_back(k);
+        names += (i ? ", " : "") + chosen.back()->name + "(" + chosen.back()->label + " " + skeleton[i].object +
+                 (skeleton[i].grasp ? "" : " -> " + skeleton[i].target) + ")";
+      }
+      plan.log.push_back("plan " + std::to_string(plan.plans_tried) + ": " + names + ", feature cost " +
+                         std::to_string(cost));
+
+      // ---- simulate the plan: adapt, plan motions, track; fail fast with a reason.
+      collision::Scene<R> scene(robot);
+      for (const auto& [name, cloud] : observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
+      for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
+      detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", {}};
+      std::string failure;
+
+      auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
+                       const std::string& object, std::vector<Configuration>& out_path, std::size_t first_step = 0) -> bool {
+        Configuration q = sim.q;
+        for (std::size_t t = 0; t < targets.size(); ++t) {
+          auto ik = settings.tracking_ik;
+          ik.seed = settings.seed + t;
+          const auto r = robot::solve_ik(robot, targets[t], ik, q);
+          if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) {
+            failure = std::string(kind == Segment::Kind::kSkill ? "tracking" : "interpolation") + " of " + skill_name +
+                      " failed at step " + std::to_string(first_step + t) + " (" +
+                      (r.solved() ? "joint jump of " + std::to_string((r.q - q).cwiseAbs().maxCoeff()) + " rad"
+                                  : std::string("IK ") + robot::to_string(r.status)) +
+                      ", the hand was " + std::to_string(se3::distance(robot.tool_pose(q), targets[t]).translation) +
+                      " m from the target)";
+            return false;
+          }
+          q = r.q;
+          out_path.push_back(q);
+        }
+        (void)object;
+        return true;
+      };
+
+      for (std::size_t i = 0; i < chosen.size() && failure.empty(); ++i) {
+        const skills::Skill& skill = *chosen[i];
+        const auto& slot = skeleton[i];
+        const int k = chosen_index[i];
+        // 1. Hand targets for this skill.
+        const auto t_adapt = Clock::now();
+        std::vector<se3::Pose> targets;
+        std::vector<double> gripper;
+        const std::optional<se3::Pose> world_T_frame =
+            slot.grasp ? std::nullopt : std::optional<se3::Pose>(observation.fixtures.at(slot.target));
+        const std::optional<Attachment> attachment = slot.grasp ? std::nullopt : sim.held;
+        if (!slot.grasp && !sim.held) {
+          failure = "skill " + skill.name + " places '" + slot.object + "' but the hand holds nothing";
+          break;
+        }
+        if (method.adaptation == Adaptation::kRigid) {
+          if (slot.grasp) {
+            // NDF-ESTIMATE of the object pose, then the demonstrated poses rigidly: T_obj_now T_obj_src^-1 T_src[t].
+            auto s = settings.adapt.first_step;
+            s.seed = settings.seed + 101 * i;
+            const auto est = optimize::optimize(field, shapes.at(slot.object), library.queries.object.at(skill.category),
+                                                library.object_features[static_cast<std::size_t>(k)], s);
+            for (std::size_t t = 0; t < skill.size(); ++t) targets.push_back(est.world_T_local * skill.object_T_ee[t]);
+          } else {
+            for (std::size_t t = 0; t < skill.size(); ++t)
+              targets.push_back(*world_T_frame * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]);
+          }
+          gripper = skill.gripper;
+        } else {
+          skills::Skill view = skill;
+          std::vector<descriptor::Features> z = library.trajectories[static_cast<std::size_t>(k)];
+          if (method.adaptation == Adaptation::kKeyFrame) {
+            // Only the contact step, where the gripper command changes (or the last step).
+            std::size_t c = skill.size() - 1;
+            for (std::size_t t = 1; t < skill.size(); ++t)
+              if (std::abs(skill.gripper[t] - skill.gripper[t - 1]) > 0.5) {
+                c = t;
+                break;
+              }
+            view.object_T_frame = {skill.object_T_frame[c]};
+            view.object_T_ee = {skill.object_T_ee[c]};
+            view.gripper = {skill.gripper[c]};
+            z = {z[c]};
+          }
+          auto adapt_settings = settings.adapt;
+          adapt_settings.seed = settings.seed * 131 + i;
+          const AdaptedSkill adapted = adapt_skill(field, shapes.at(slot.object), view, z,
+                                                   library.queries.per_skill[static_cast<std::size_t>(k)], attachment,
+                                                   world_T_frame, adapt_settings);
+          targets = adapted.world_T_ee;
+          gripper = adapted.gripper;
+        }
+        plan.timings.adapt_s += seconds_since(t_adapt);
+
+        // 2. The transition to the first target.
+        const auto t_motion = Clock::now();
+        if (method.motion_planning) {
+          // NDF+ reaches its key frame directly: the planner must ignore the object it is about to touch.
+          const bool keyframe = method.adaptation == Adaptation::kKeyFrame;
+          if (keyframe && slot.grasp) scene.remove(slot.object);
+          if (keyframe && !slot.grasp) scene.remove(slot.target);
+          auto rrt = settings.rrt;
+          rrt.seed = settings.seed * 977 + i;
+          auto goals = settings.goals;
+          goals.seed = settings.seed * 389 + i;
+          const auto r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
+          if (keyframe && slot.grasp) scene.add_cloud(slot.object, observation.clouds.at(slot.object), settings.cloud_radius);
+          if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
+            scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
+          if (!r.solved()) {
+            failure = "motion planning to the start of " + skill.name + " failed: " + motion::to_string(r.status) +
+                      (r.message.empty() ? "" : " (" + r.message + ")");
+          } else {
+            Segment seg;
+            seg.kind = Segment::Kind::kMotion;
+            seg.path.assign(r.path.begin() + 1, r.path.end());
+            plan.log.push_back("  motion to " + skill.name + ": " + std::to_string(r.path.size()) + " waypoints, " +
+                               std::to_string(1e3 * r.stats.total_time_s) + " ms, start " +
+                               std::to_string(se3::distance(robot.tool_pose(r.path.front()), targets.front()).translation) +
+                               " m and end " +
+                               std::to_string(se3::distance(robot.tool_pose(r.path.back()), targets.front()).translation) +
+                               " m from the skill's first pose");
+            seg.skill = skill.name;
+            seg.object = slot.object;
+            sim.q = seg.path.back();
+            sim.segments.push_back(std::move(seg));
+          }
+        } else {
+          Segment seg;
+          seg.kind = Segment::Kind::kInterpolation;
+          seg.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), targets.front(), settings.interpolation_steps);
+          seg.skill = skill.name;
+          seg.object = slot.object;
+          if (track(seg.hand_targets, seg.kind, skill.name, slot.object, seg.path)) {
+            sim.q = seg.path.back();
+            sim.segments.push_back(std::move(seg));
+          }
+        }
+        plan.timings.motion_s += seconds_since(t_motion);
+        if (!failure.empty()) break;
+
+        // 3. Track the skill, splitting it at gripper events.
+        const auto t_track = Clock::now();
+        Segment seg;
+        seg.kind = Segment::Kind::kSkill;
+        seg.skill = skill.name;
+        seg.object = slot.object;
+        double previous_gripper = gripper.front();
+        for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
+          // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
+          std::vector<se3::Pose> sub = {targets[t]};
+          if (t > 0) {
+            const auto d = se3::distance(targets[t - 1], targets[t]);
+            const int n = static_cast<int>(std::ceil(std::max(d.translation / 0.01, d.rotation / 0.1)));
+            if (n > 1) sub = detail_policy::straight_line(targets[t - 1], targets[t], n);
+          }
+          std::vector<Configuration> one;
+          if (!track(sub, Segment::Kind::kSkill, skill.name, slot.object, one, t)) break;
+          sim.q = one.back();
+          for (const auto& q : one) seg.path.push_back(q);
+          seg.hand_targets.push_back(targets[t]);
+          // Step t commands "at pose t, gripper g_t": the fingers move once the hand is there.
+          if (std::abs(gripper[t] - previous_gripper) > 0.5) {
+            if (!seg.path.empty()) sim.segments.push_back(seg);
+            seg.path.clear();
+            seg.hand_targets.clear();
+            Segment g;
+            g.kind = gripper[t] < 0.5 ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
+            g.skill = skill.name;
+            g.object = slot.object;
+            sim.segments.push_back(g);
+            if (g.kind == Segment::Kind::kCloseGripper) {
+              if (scene.contains(slot.object)) scene.attach_cloud(slot.object, sim.q, settings.hand_link, settings.finger_links);
+              sim.held = Attachment{robot.tool_pose(sim.q)};
+              sim.held_object = slot.object;
+            } else {
+              if (scene.holds(slot.object)) scene.detach_to_world(slot.object, sim.q);
+              sim.held.reset();
+              sim.held_object.clear();
+            }
+            previous_gripper = gripper[t];
+          }
+        }
+        // A key-frame skill ends at its contact pose: the gripper event happens there.
+        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame) {
+          if (!seg.path.empty()) sim.segments.push_back(seg);
+          seg.path.clear();
+          Segment g;
+          g.kind = slot.grasp ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
+          g.skill = skill.name;
+          g.object = slot.object;
+          sim.segments.push_back(g);
+          if (slot.grasp) {
+            if (scene.contains(slot.object)) scene.attach_cloud(slot.object, sim.q, settings.hand_link, settings.finger_links);
+            sim.held = Attachment{robot.tool_pose(sim.q)};
+            sim.held_object = slot.object;
+          } else {
+            if (scene.holds(slot.object)) scene.detach_to_world(slot.object, sim.q);
+            sim.held.reset();
+          }
+        }
+        if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
+        plan.timings.adapt_s += seconds_since(t_track);
+        // After a grasp: lift straight up off the support (the object is held now; features relative to the
+        // object cannot express a lift), and for a pick without a target, on to the lift height.
+        const bool last_of_object = i + 1 == chosen.size() || skeleton[i + 1].object != slot.object;
+        if (failure.empty() && slot.grasp && sim.held) {
+          Segment lift;
+          lift.kind = Segment::Kind::kInterpolation;
+          se3::Pose up = robot.tool_pose(sim.q);
+          up.translation().z() += last_of_object ? settings.lift_height : settings.post_grasp_lift;
+          lift.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), up, settings.lift_steps);
+          lift.skill = "lift";
+          lift.object = slot.object;
+          if (track(lift.hand_targets, lift.kind, "the lift", slot.object, lift.path)) {
+            sim.q = lift.path.back();
+            sim.segments.push_back(std::move(lift));
+          }
+        }
+      }
+
+      if (failure.empty()) {
+        plan.success = true;
+        plan.segments = std::move(sim.segments);
+        plan.skill_cost = cost;
+        for (const auto* s : chosen) plan.chosen_skills.push_back(s->name);
+        plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " is feasible");
+        plan.timings.total_s = seconds_since(t_begin);
+        return plan;
+      }
+      plan.failure = failure;
+      plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " failed: " + failure);
+      if (!method.replan_on_failure) break;
+    }
+    if (!method.replan_on_failure) break;
+  }
+  plan.timings.total_s = seconds_since(t_begin);
+  if (plan.failure.empty()) plan.failure = "no skill plan";
+  return plan;
+}
+
+}  // namespace nodtamp::policy

@@ -1,0 +1,185 @@
+// Algorithm 1 (adaptation) and the task layer, on the reference world's mugs with the analytic field.
+#include <gtest/gtest.h>
+
+#include "nodtamp/descriptor/analytic_field.hpp"
+#include "nodtamp/policy/nodtamp_policy.hpp"
+#include "nodtamp/world/run_policy.hpp"
+
+namespace {
+
+using namespace nodtamp;
+
+const std::string kDemos = std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos";
+
+world::ObservationSettings full_surface() {
+  world::ObservationSettings s;
+  s.full_surface = true;
+  s.noise_sigma = 0.0;
+  s.points_per_object = 2000;
+  return s;
+}
+
+class PolicyTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    field_ = new descriptor::AnalyticField();
+    library_ = new policy::FeatureLibrary<descriptor::AnalyticField>(
+        policy::make_feature_library(*field_, world::skills_from_demonstrations(kDemos, full_surface())));
+  }
+  static void TearDownTestSuite() {
+    delete library_;
+    delete field_;
+  }
+  static descriptor::AnalyticField* field_;
+  static policy::FeatureLibrary<descriptor::AnalyticField>* library_;
+};
+descriptor::AnalyticField* PolicyTest::field_ = nullptr;
+policy::FeatureLibrary<descriptor::AnalyticField>* PolicyTest::library_ = nullptr;
+
+TEST_F(PolicyTest, LibraryHasAGraspAndAPlacementFromEachDemonstration) {
+  int grasps = 0, places = 0;
+  for (const auto& s : library_->skills) {
+    (s.grasps() ? grasps : places) += 1;
+    EXPECT_EQ(s.category, "mug");
+    EXPECT_GT(s.object_cloud.cols(), 100);
+  }
+  EXPECT_EQ(grasps, 2);
+  EXPECT_EQ(places, 2);
+  // The demonstrated grasp is compatible with its own demonstration's placement: the transition cost
+  // from the rim grasp to the bin placement is lower than to the cabinet insertion, and vice versa.
+  planning::SkillTransitionCost<descriptor::AnalyticField> cost(*field_, library_->queries.hand);
+  auto find = [&](const std::string& prefix, bool grasp) -> const skills::Skill& {
+    for (const auto& s : library_->skills)
+      if (s.name.rfind(prefix, 0) == 0 && s.grasps() == grasp) return s;
+    throw std::runtime_error("missing skill " + prefix);
+  };
+  const auto& rim = find("rim_grasp_to_bin", true);
+  const auto& bin = find("rim_grasp_to_bin", false);
+  const auto& handle = find("handle_grasp_to_cabinet", true);
+  const auto& cabinet = find("handle_grasp_to_cabinet", false);
+  EXPECT_LT(cost(rim, bin), cost(rim, cabinet));
+  EXPECT_LT(cost(handle, cabinet), cost(handle, bin));
+  // The same grasp is held throughout a demonstration: far below the cost of switching grasps.
+  EXPECT_LT(10.0 * cost(rim, bin), cost(rim, cabinet));
+}
+
+TEST_F(PolicyTest, AdaptingOnTheMovedDemonstrationMugMovesTheGraspRigidly) {
+  // Alg. 1 on mug 0 itself, moved by G and sampled anew: the adapted grasp must land where G moves the
+  // demonstrated one, up to what does not matter to the grasp. Tolerances are those of the executor's finger
+  // model (the grasp centre must be within 6 mm of the wall or handle): a rim grasp may slide along the rim
+  // (the rim is symmetric about the mug axis), so only its radius, height and the downward tool axis count; a
+  // handle grasp counts in full, up to swapping the two fingers (a half turn about the tool axis).
+  const se3::Pose world_T_mug = world::upright_pose(0.5, -0.1, 0.0, 1.3);
+  world::World w;
+  w.add(world::make_mug("mug", world::reference_mug(0), world_T_mug));
+  const auto clouds = world::observe(w, full_surface());
+  const auto shape = field_->encode(clouds.front().world_points);
+  const world::MugParameters& mug = world::reference_mug(0);
+  for (std::size_t k = 0; k < library_->skills.size(); ++k) {
+    const skills::Skill& skill = library_->skills[k];
+    if (!skill.grasps()) continue;
+    const auto adapted = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],
+                                             library_->queries.per_skill[k], std::nullopt, std::nullopt);
+    ASSERT_EQ(adapted.world_T_ee.size(), skill.size());
+    const std::size_t c = policy::contact_index(skill);
+    const se3::Pose demo = world_T_mug * skill.object_T_ee[c];
+    const se3::Pose& got = adapted.world_T_ee[c];
+    if (skill.name.rfind("rim", 0) == 0) {
+      const Eigen::Vector3d p_got = se3::inverse(world_T_mug) * got.translation();
+      const Eigen::Vector3d p_demo = skill.object_T_ee[c].translation();
+      EXPECT_LT(std::abs(p_got.head<2>().norm() - p_demo.head<2>().norm()), 0.003) << "rim radius";
+      EXPECT_LT(std::abs(p_got.z() - p_demo.z()), 0.003) << "rim height";
+      EXPECT_GT(got.linear().col(2).dot(demo.linear().col(2)), 0.95) << "approach axis";
+      (void)mug;
+    } else {
+      se3::Pose swapped = demo;
+      swapped.linear() = demo.linear() * Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      const auto d = se3::distance(got, demo);
+      EXPECT_LT(d.translation, 0.006) << skill.name;
+      EXPECT_LT(std::min(d.rotation, se3::distance(got, swapped).rotation), 0.15) << skill.name;
+    }
+  }
+}
+
+TEST_F(PolicyTest, HeldObjectPlacementComposesThroughTheAttachment) {
+  // A place skill adapted on the demonstration's own cloud, with the demonstrated grasp and fixture pose,
+  // reproduces the demonstrated hand targets: world_T_ee = world_T_f * T_z^-1 * world_T_ee_grasp.
+  for (std::size_t k = 0; k < library_->skills.size(); ++k) {
+    const skills::Skill& skill = library_->skills[k];
+    if (skill.grasps()) continue;
+    const se3::Pose world_T_mug0 = world::upright_pose(0.45, 0.1, 0.0, -0.4);
+    const descriptor::Points cloud = descriptor::place_points(world_T_mug0, skill.object_cloud);
+    const auto shape = field_->encode(cloud);
+    const policy::Attachment held{world_T_mug0 * skill.object_T_ee.front()};
+    const se3::Pose world_T_fixture = skill.world_T_frame_demo;
+    const auto adapted = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],
+                                             library_->queries.per_skill[k], held, world_T_fixture);
+    // The fixture frame relative to the held mug at the release, then the hand through the grasp it holds.
+    const std::size_t c = policy::contact_index(skill);
+    const se3::Pose expected = world_T_fixture * se3::inverse(skill.object_T_frame[c]) * skill.object_T_ee.front();
+    const auto d = se3::distance(adapted.world_T_ee[c], expected);
+    EXPECT_LT(d.translation, 0.004) << skill.name;
+    EXPECT_LT(d.rotation, 0.07) << skill.name;
+  }
+}
+
+TEST_F(PolicyTest, TaskLayerBuildsSkeletonsAndNamesWhatIsMissing) {
+  planning::Categories categories = {{"mug_a", "mug"}, {"mug_b", "mug"}, {"cabinet", "cabinet"}, {"bin", "bin"}};
+  planning::Goal goal{{{"mug_a", "cabinet"}, {"mug_b", "bin"}}};
+  const auto orders = planning::skeleton_orders(goal);
+  ASSERT_EQ(orders.size(), 2u);
+  const auto skeleton = planning::make_skeleton(orders.front(), library_->skills, categories);
+  ASSERT_EQ(skeleton.size(), 4u);
+  EXPECT_TRUE(skeleton[0].grasp);
+  EXPECT_EQ(skeleton[1].target, "cabinet");
+  EXPECT_EQ(skeleton[1].candidates.size(), 1u);  // only the cabinet insertion places into a cabinet
+  EXPECT_EQ(skeleton[0].candidates.size(), 2u);  // both grasps are candidates
+  const auto pick = planning::make_skeleton({{"mug_a", ""}}, library_->skills, categories);
+  EXPECT_EQ(pick.size(), 1u);
+  categories["shelf"] = "shelf";
+  try {
+    planning::make_skeleton({{"mug_a", "shelf"}}, library_->skills, categories);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("into a 'shelf'"), std::string::npos) << e.what();
+  }
+  categories["teapot"] = "teapot";
+  EXPECT_THROW(planning::make_skeleton({{"teapot", "bin"}}, library_->skills, categories), InvalidArgument);
+}
+
+TEST_F(PolicyTest, MugPickingEndToEndIsSeededAndReproducible) {
+  world::TrialSettings settings;
+  settings.observation.seed = 1003;
+  settings.policy.seed = 1003;
+  const world::Task task = world::make_task(world::TaskKind::kMugPicking, 1003);
+  const auto a = world::run_trial(task, *field_, *library_, settings);
+  const auto b = world::run_trial(task, *field_, *library_, settings);
+  EXPECT_TRUE(a.plan.success) << a.plan.failure;
+  EXPECT_EQ(a.success, b.success);
+  EXPECT_EQ(a.reason, b.reason);
+  ASSERT_EQ(a.plan.segments.size(), b.plan.segments.size());
+  for (std::size_t i = 0; i < a.plan.segments.size(); ++i) EXPECT_EQ(a.plan.segments[i].path, b.plan.segments[i].path);
+  EXPECT_TRUE(a.success) << a.reason;
+}
+
+TEST_F(PolicyTest, BadInputGetsClearErrors) {
+  const robot::PandaArm arm;
+  policy::Observation obs;
+  obs.clouds["mug"] = Eigen::Matrix3Xd::Random(3, 50);
+  obs.clouds["mug"](0, 3) = std::nan("");
+  obs.categories["mug"] = "mug";
+  planning::Goal goal{{{"mug", ""}}};
+  EXPECT_THROW(policy::plan_task(arm, robot::PandaArm::ready(), obs, goal, *field_, *library_), InvalidArgument);
+  obs.clouds["mug"] = Eigen::Matrix3Xd(3, 0);
+  EXPECT_THROW(policy::plan_task(arm, robot::PandaArm::ready(), obs, goal, *field_, *library_), InvalidArgument);
+  obs.clouds.clear();
+  EXPECT_THROW(policy::plan_task(arm, robot::PandaArm::ready(), obs, goal, *field_, *library_), InvalidArgument);
+  robot::PandaArm::Configuration bad = robot::PandaArm::ready();
+  bad[1] = 5.0;
+  obs.clouds["mug"] = Eigen::Matrix3Xd::Random(3, 50);
+  EXPECT_THROW(policy::plan_task(arm, bad, obs, goal, *field_, *library_), InvalidArgument);
+  planning::Goal to_nowhere{{{"mug", "bin"}}};
+  EXPECT_THROW(policy::plan_task(arm, robot::PandaArm::ready(), obs, to_nowhere, *field_, *library_), InvalidArgument);
+}
+
+}  // namespace
