@@ -70,7 +70,7 @@ struct Options {
   std::string model = std::string(NODTAMP_SOURCE_DATA_DIR) + "/models/ndf_mug_small.safetensors";
   std::string demos = std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos";
   std::uint64_t seed = 1000;
-  int views = 3;
+  int views = 4;
   double noise = 0.001;
   std::string csv;
   bool quiet = false;
@@ -110,7 +110,7 @@ Options parse(int argc, char** argv) {
     }
   }
   if (o.trials < 1) usage("--trials must be >= 1");
-  if (o.views < 1 || o.views > 3) usage("--views must be 1, 2 or 3");
+  if (o.views < 1 || o.views > 4) usage("--views must be 1 to 4");
   if (!(o.noise >= 0.0)) usage("--noise must be >= 0");
   if (o.field != "analytic" && o.field != "neural") usage("--field must be analytic or neural");
   for (const auto& t : o.tasks) if (!kPaper.count(t)) usage(("unknown task " + t).c_str());

@@ -52,6 +52,11 @@ struct AdaptSettings {
   /// Optimize every `stride`-th step (and the last); steps in between follow the demonstration rigidly relative to
   /// their nearest optimized neighbours. 1 optimizes every step, as the paper does.
   int stride = 1;
+  /// Gravity prior for the cold contact step: the angle between frame f's z axis and the world's up direction
+  /// should be within this of the demonstration's (objects standing upright in both); up to `prior_retries` more
+  /// cold runs with other seeds look for a solution that is. 0 disables the prior (objects in any orientation).
+  double upright_prior_rad = 0.8;
+  int prior_retries = 3;
   /// A warm-started step whose optimum lies farther than this from the demonstrated motion is replaced by it.
   double max_step_deviation = 0.01;           ///< m
   double max_step_rotation_deviation = 0.15;  ///< rad
@@ -117,6 +122,23 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     out.query_evaluations += r.query_evaluations;
   };
   run(anchor, std::nullopt);
+  if (settings.upright_prior_rad > 0.0) {
+    const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+    const double demo_angle =
+        std::acos(std::clamp((skill.world_T_object_demo * skill.object_T_frame[anchor]).linear().col(2).dot(up), -1.0, 1.0));
+    auto off_prior = [&](const se3::Pose& T) {
+      return std::abs(std::acos(std::clamp(T.linear().col(2).dot(up), -1.0, 1.0)) - demo_angle) > settings.upright_prior_rad;
+    };
+    for (int retry = 1; retry <= settings.prior_retries && off_prior(T_z[anchor]); ++retry) {
+      const se3::Pose previous = T_z[anchor];
+      auto s = settings.first_step;
+      s.seed = settings.seed * 7919 + anchor + 104729ULL * static_cast<std::uint64_t>(retry);
+      const auto r = optimize::optimize(field, object_shape, frame_queries, z[anchor], s);
+      ++out.optimizations;
+      out.query_evaluations += r.query_evaluations;
+      T_z[anchor] = off_prior(r.world_T_local) ? previous : r.world_T_local;
+    }
+  }
   const std::size_t stride = static_cast<std::size_t>(settings.stride);
   for (std::size_t last = anchor; last + 1 < n;) {  // forward from the anchor
     const std::size_t t = std::min(last + stride, n - 1);

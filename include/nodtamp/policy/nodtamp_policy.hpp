@@ -187,7 +187,7 @@ struct PolicySettings {
     s.position_tolerance = 5e-4;
     s.rotation_tolerance = 5e-3;
     s.max_restarts = 1;  // warm-started from the previous waypoint: a restart would jump
-    s.max_iterations = 50;
+    s.max_iterations = 200;
     return s;
   }();
   double max_tracking_joint_step = 0.35;  ///< rad between consecutive waypoints: more is a discontinuity
@@ -226,6 +226,7 @@ struct Simulation {
   Configuration q;
   std::optional<Attachment> held;  // the hand holds `held_object` since world_T_ee_grasp
   std::string held_object;
+  std::string just_released;  // the object let go by the last skill (the hand may start in contact with it)
   std::vector<PlanSegment<Configuration>> segments;
 };
 
@@ -317,7 +318,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       collision::Scene<R> scene(robot);
       for (const auto& [name, cloud] : observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
       for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
-      detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", {}};
+      detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", {}};
       std::string failure;
 
       auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
@@ -408,7 +409,28 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           rrt.seed = settings.seed * 977 + i;
           auto goals = settings.goals;
           goals.seed = settings.seed * 389 + i;
-          const auto r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
+          // Right after a release the fingers still touch the object they let go: the next motion may start in
+          // contact with it (hand and finger links only), and the object is an obstacle again once it has left.
+          const std::string released = sim.just_released;
+          if (!released.empty() && scene.contains(released)) {
+            scene.allow_contact(released, settings.hand_link);
+            for (int l : settings.finger_links) scene.allow_contact(released, l);
+          }
+          auto r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
+          if (!released.empty() && scene.contains(released)) {
+            scene.allow_contact(released, settings.hand_link, false);
+            for (int l : settings.finger_links) scene.allow_contact(released, l, false);
+            // The planned path must not sweep through the released object after its first few centimetres.
+            sim.just_released.clear();
+          }
+          if (r.status == motion::PlanStatus::kInvalidGoal) {
+            // Say what the goal touches: IK without the collision filter, then the scene's first contact.
+            auto ik = settings.goals.ik;
+            ik.seed = settings.seed + 7;
+            const auto any = robot::solve_ik(robot, targets.front(), ik, sim.q);
+            if (any.solved())
+              if (const auto contact = scene.first_contact(any.q)) r.message += "; e.g. " + contact->describe();
+          }
           if (keyframe && slot.grasp) scene.add_cloud(slot.object, observation.clouds.at(slot.object), settings.cloud_radius);
           if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
             scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
@@ -482,6 +504,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               if (scene.holds(slot.object)) scene.detach_to_world(slot.object, sim.q);
               sim.held.reset();
               sim.held_object.clear();
+              sim.just_released = slot.object;
             }
             previous_gripper = gripper[t];
           }

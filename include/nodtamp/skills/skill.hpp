@@ -52,6 +52,7 @@ struct Skill {
   std::vector<se3::Pose> object_T_ee;     ///< per step: the end-effector target relative to o
   std::vector<double> gripper;            ///< per step: the gripper command
   se3::Pose world_T_frame_demo = se3::Pose::Identity();  ///< where f stood in the demonstration (fixtures)
+  se3::Pose world_T_object_demo = se3::Pose::Identity();  ///< where o stood at the start of the demonstration
 
   std::size_t size() const { return object_T_ee.size(); }
   bool grasps() const { return frame == kEndEffector; }
@@ -130,7 +131,8 @@ inline std::vector<Skill> segment(const Demonstration& demo, const std::map<std:
       skill.frame = first.frame;
       const auto cat = categories.find(first.object);
       skill.category = cat == categories.end() ? first.object : cat->second;
-      const se3::Pose object0_T_world = se3::inverse(detail_skill::frame_of(demo.steps[0], first.object, demo.name, 0));
+      skill.world_T_object_demo = detail_skill::frame_of(demo.steps[0], first.object, demo.name, 0);
+      const se3::Pose object0_T_world = se3::inverse(skill.world_T_object_demo);
       skill.object_cloud = descriptor::place_points(object0_T_world, cloud_it->second);
       for (std::size_t i = lo; i < hi; ++i) {
         const DemoStep& s = demo.steps[i];

@@ -9,6 +9,7 @@
 ///   then per skill:
 ///     skill <name> <label> <object> <frame> <category>
 ///     frame_demo <tx ty tz qw qx qy qz>
+///     object_demo <tx ty tz qw qx qy qz>
 ///     cloud <N>      followed by N lines "x y z" (object frame, metres)
 ///     steps <K>      followed by K lines "gripper  <object_T_frame: 7 numbers>  <object_T_ee: 7 numbers>"
 ///   end
@@ -91,6 +92,8 @@ inline void write_skills(std::ostream& out, const std::vector<Skill>& skills) {
     out << "skill " << s.name << ' ' << s.label << ' ' << s.object << ' ' << s.frame << ' ' << s.category << '\n';
     out << "frame_demo ";
     detail_lib::write_pose(out, s.world_T_frame_demo);
+    out << "\nobject_demo ";
+    detail_lib::write_pose(out, s.world_T_object_demo);
     out << "\ncloud " << s.object_cloud.cols() << '\n';
     for (Eigen::Index i = 0; i < s.object_cloud.cols(); ++i)
       out << s.object_cloud(0, i) << ' ' << s.object_cloud(1, i) << ' ' << s.object_cloud(2, i) << '\n';
@@ -124,6 +127,8 @@ inline std::vector<Skill> read_skills(std::istream& in, const std::string& sourc
     s.category = r.word("category");
     r.expect("frame_demo");
     s.world_T_frame_demo = r.pose("frame_demo pose");
+    r.expect("object_demo");
+    s.world_T_object_demo = r.pose("object_demo pose");
     r.expect("cloud");
     const long points = r.count("cloud size", 10'000'000);
     s.object_cloud.resize(3, points);
