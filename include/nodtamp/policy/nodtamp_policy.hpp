@@ -269,6 +269,14 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   for (const auto& s : library.skills) demo_categories.emplace(s.frame, s.frame);
 
   Rng random_choice(settings.seed * 31 + 17);
+  // Adapted skills depend only on the skill, the object's cloud and (for a held object) the grasp it is held by:
+  // plans that share them reuse the adaptation instead of optimizing again.
+  std::map<std::string, AdaptedSkill> adapted_cache;
+  auto pose_key = [](const se3::Pose& T) {
+    std::string key;
+    for (int i = 0; i < 12; ++i) key += std::to_string(static_cast<long long>(std::llround(T.matrix()(i % 3, i / 3) * 1e6))) + ",";
+    return key;
+  };
   const auto orders = planning::skeleton_orders(goal, std::max(1, settings.max_orders));
   for (const auto& order : orders) {
     const planning::Skeleton skeleton = planning::make_skeleton(order, library.skills, observation.categories, demo_categories);
@@ -389,10 +397,17 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             z = {z[c]};
           }
           auto adapt_settings = settings.adapt;
-          adapt_settings.seed = settings.seed * 131 + i;
-          const AdaptedSkill adapted = adapt_skill(field, shapes.at(slot.object), view, z,
+          adapt_settings.seed = settings.seed * 131 + static_cast<std::uint64_t>(k);
+          const std::string key = std::to_string(k) + "|" + slot.object + "|" + slot.target + "|" +
+                                  (attachment ? pose_key(attachment->world_T_ee_grasp) : std::string("free"));
+          auto cached = adapted_cache.find(key);
+          if (cached == adapted_cache.end())
+            cached = adapted_cache
+                         .emplace(key, adapt_skill(field, shapes.at(slot.object), view, z,
                                                    library.queries.per_skill[static_cast<std::size_t>(k)], attachment,
-                                                   world_T_frame, adapt_settings);
+                                                   world_T_frame, adapt_settings))
+                         .first;
+          const AdaptedSkill& adapted = cached->second;
           targets = adapted.world_T_ee;
           gripper = adapted.gripper;
         }
