@@ -1,5 +1,6 @@
-// Uses the installed headers: FK and IK of the reference arm. Exits non-zero if anything is off.
-#include <nodtamp/robot.hpp>
+// Uses the installed headers (all of them, through the umbrella): FK and IK of the reference arm. Exits non-zero
+// if anything is off.
+#include <nodtamp/nodtamp.hpp>  // the umbrella header, as installed
 
 #include <cstdio>
 
