@@ -131,6 +131,14 @@ policy::Method method_of(const std::string& name) {
   return policy::Method::kOurs;
 }
 
+void print_header(const std::vector<std::string>& methods) {
+  std::printf("| task |");
+  for (const auto& m : methods) std::printf(" %s |", m.c_str());
+  std::printf("\n|---|");
+  for (std::size_t i = 0; i < methods.size(); ++i) std::printf("---|");
+  std::printf("\n");
+}
+
 template <class Field>
 int run(const Options& o, const Field& field) {
   world::ObservationSettings observation;
@@ -174,11 +182,7 @@ int run(const Options& o, const Field& field) {
 
   std::printf("Table 1 in the nodtamp reference world: success rate %% [95%% CI] (paper's number), %d trials per cell, "
               "field %s, %d camera view(s), noise %.1f mm\n\n", o.trials, o.field.c_str(), o.views, 1e3 * o.noise);
-  std::printf("| task |");
-  for (const auto& m : o.methods) std::printf(" %s |", m.c_str());
-  std::printf("\n|---|");
-  for (std::size_t i = 0; i < o.methods.size(); ++i) std::printf("---|");
-  std::printf("\n");
+  print_header(o.methods);
   for (const auto& t : o.tasks) {
     std::printf("| %s |", t.c_str());
     for (const auto& m : o.methods) {
@@ -188,11 +192,8 @@ int run(const Options& o, const Field& field) {
     }
     std::printf("\n");
   }
-  std::printf("\nMedian planning time per trial (ms):\n\n| task |");
-  for (const auto& m : o.methods) std::printf(" %s |", m.c_str());
-  std::printf("\n|---|");
-  for (std::size_t i = 0; i < o.methods.size(); ++i) std::printf("---|");
-  std::printf("\n");
+  std::printf("\nMedian planning time per trial (ms):\n\n");
+  print_header(o.methods);
   for (const auto& t : o.tasks) {
     std::printf("| %s |", t.c_str());
     for (const auto& m : o.methods) std::printf(" %.0f |", median(cells[t][m].plan_ms));

@@ -74,7 +74,6 @@ TEST_F(PolicyTest, AdaptingOnTheMovedDemonstrationMugMovesTheGraspRigidly) {
   w.add(world::make_mug("mug", world::reference_mug(0), world_T_mug));
   const auto clouds = world::observe(w, full_surface());
   const auto shape = field_->encode(clouds.front().world_points);
-  const world::MugParameters& mug = world::reference_mug(0);
   for (std::size_t k = 0; k < library_->skills.size(); ++k) {
     const skills::Skill& skill = library_->skills[k];
     if (!skill.grasps()) continue;
@@ -90,7 +89,6 @@ TEST_F(PolicyTest, AdaptingOnTheMovedDemonstrationMugMovesTheGraspRigidly) {
       EXPECT_LT(std::abs(p_got.head<2>().norm() - p_demo.head<2>().norm()), 0.003) << "rim radius";
       EXPECT_LT(std::abs(p_got.z() - p_demo.z()), 0.003) << "rim height";
       EXPECT_GT(got.linear().col(2).dot(demo.linear().col(2)), 0.95) << "approach axis";
-      (void)mug;
     } else {
       se3::Pose swapped = demo;
       swapped.linear() = demo.linear() * Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix();

@@ -121,7 +121,7 @@ TEST(Se3, GroupAxioms) {
     const Pose a = se3::random_pose(rng), b = se3::random_pose(rng), c = se3::random_pose(rng);
     EXPECT_LT((se3::inverse(a * b).matrix() - (se3::inverse(b) * se3::inverse(a)).matrix()).norm(), 1e-12);
     EXPECT_LT((((a * b) * c).matrix() - (a * (b * c)).matrix()).norm(), 1e-12);
-    EXPECT_LT((se3::inverse(a) * a).matrix().isIdentity(1e-12) ? 0.0 : 1.0, 0.5);
+    EXPECT_TRUE((se3::inverse(a) * a).matrix().isIdentity(1e-12));
   }
   EXPECT_TRUE(se3::inverse(Pose::Identity()).matrix().isIdentity(0.0));
 }

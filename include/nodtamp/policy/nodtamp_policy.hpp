@@ -265,9 +265,6 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   std::map<std::string, typename Field::Shape> shapes;
   for (const auto& p : goal.placements) shapes.emplace(p.object, field.encode(observation.clouds.at(p.object)));
 
-  planning::Categories demo_categories;
-  for (const auto& s : library.skills) demo_categories.emplace(s.frame, s.frame);
-
   Rng random_choice(settings.seed * 31 + 17);
   // Adapted skills depend only on the skill, the object's cloud and (for a held object) the grasp it is held by:
   // plans that share them reuse the adaptation instead of optimizing again.
@@ -277,14 +274,15 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
     for (int i = 0; i < 12; ++i) key += std::to_string(static_cast<long long>(std::llround(T.matrix()(i % 3, i / 3) * 1e6))) + ",";
     return key;
   };
+  // One cost object for every order: it encodes each demonstration cloud once.
+  planning::SkillTransitionCost<Field> transition(field, library.queries.hand);
   const auto orders = planning::skeleton_orders(goal, std::max(1, settings.max_orders));
   for (const auto& order : orders) {
-    const planning::Skeleton skeleton = planning::make_skeleton(order, library.skills, observation.categories, demo_categories);
+    const planning::Skeleton skeleton = planning::make_skeleton(order, library.skills, observation.categories);
     std::vector<int> sizes;
     for (const auto& slot : skeleton) sizes.push_back(static_cast<int>(slot.candidates.size()));
 
     const auto t_search = Clock::now();
-    planning::SkillTransitionCost<Field> transition(field, library.queries.hand);
     planning::UniformCostSkillSearch search(
         sizes,
         [&](int slot, int a, int b) {
@@ -330,7 +328,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       std::string failure;
 
       auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
-                       const std::string& object, std::vector<Configuration>& out_path, std::size_t first_step = 0) -> bool {
+                       std::vector<Configuration>& out_path, std::size_t first_step = 0) -> bool {
         Configuration q = sim.q;
         for (std::size_t t = 0; t < targets.size(); ++t) {
           auto ik = settings.tracking_ik;
@@ -348,8 +346,33 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           q = r.q;
           out_path.push_back(q);
         }
-        (void)object;
         return true;
+      };
+
+      // A gripper event at the current configuration: the segment so far ends, the fingers move, and the scene
+      // graph follows (a grasp attaches the object's cloud to the hand, a release puts it back in the world).
+      auto gripper_event = [&](Segment& seg, bool close, const std::string& skill_name, const std::string& object,
+                               bool mark_release) {
+        if (!seg.path.empty()) sim.segments.push_back(seg);
+        seg.path.clear();
+        seg.hand_targets.clear();
+        Segment g;
+        g.kind = close ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
+        g.skill = skill_name;
+        g.object = object;
+        sim.segments.push_back(g);
+        if (close) {
+          if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
+          sim.held = Attachment{robot.tool_pose(sim.q)};
+          sim.held_object = object;
+        } else {
+          if (scene.holds(object)) scene.detach_to_world(object, sim.q);
+          sim.held.reset();
+          if (mark_release) {
+            sim.held_object.clear();
+            sim.just_released = object;
+          }
+        }
       };
 
       for (std::size_t i = 0; i < chosen.size() && failure.empty(); ++i) {
@@ -385,12 +408,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           std::vector<descriptor::Features> z = library.trajectories[static_cast<std::size_t>(k)];
           if (method.adaptation == Adaptation::kKeyFrame) {
             // Only the contact step, where the gripper command changes (or the last step).
-            std::size_t c = skill.size() - 1;
-            for (std::size_t t = 1; t < skill.size(); ++t)
-              if (std::abs(skill.gripper[t] - skill.gripper[t - 1]) > 0.5) {
-                c = t;
-                break;
-              }
+            const std::size_t c = contact_index(skill);
             view.object_T_frame = {skill.object_T_frame[c]};
             view.object_T_ee = {skill.object_T_ee[c]};
             view.gripper = {skill.gripper[c]};
@@ -473,7 +491,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           seg.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), targets.front(), settings.interpolation_steps);
           seg.skill = skill.name;
           seg.object = slot.object;
-          if (track(seg.hand_targets, seg.kind, skill.name, slot.object, seg.path)) {
+          if (track(seg.hand_targets, seg.kind, skill.name, seg.path)) {
             sim.q = seg.path.back();
             sim.segments.push_back(std::move(seg));
           }
@@ -497,51 +515,19 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             if (n > 1) sub = detail_policy::straight_line(targets[t - 1], targets[t], n);
           }
           std::vector<Configuration> one;
-          if (!track(sub, Segment::Kind::kSkill, skill.name, slot.object, one, t)) break;
+          if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
           sim.q = one.back();
           for (const auto& q : one) seg.path.push_back(q);
           seg.hand_targets.push_back(targets[t]);
           // Step t commands "at pose t, gripper g_t": the fingers move once the hand is there.
           if (std::abs(gripper[t] - previous_gripper) > 0.5) {
-            if (!seg.path.empty()) sim.segments.push_back(seg);
-            seg.path.clear();
-            seg.hand_targets.clear();
-            Segment g;
-            g.kind = gripper[t] < 0.5 ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
-            g.skill = skill.name;
-            g.object = slot.object;
-            sim.segments.push_back(g);
-            if (g.kind == Segment::Kind::kCloseGripper) {
-              if (scene.contains(slot.object)) scene.attach_cloud(slot.object, sim.q, settings.hand_link, settings.finger_links);
-              sim.held = Attachment{robot.tool_pose(sim.q)};
-              sim.held_object = slot.object;
-            } else {
-              if (scene.holds(slot.object)) scene.detach_to_world(slot.object, sim.q);
-              sim.held.reset();
-              sim.held_object.clear();
-              sim.just_released = slot.object;
-            }
+            gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true);
             previous_gripper = gripper[t];
           }
         }
         // A key-frame skill ends at its contact pose: the gripper event happens there.
-        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame) {
-          if (!seg.path.empty()) sim.segments.push_back(seg);
-          seg.path.clear();
-          Segment g;
-          g.kind = slot.grasp ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
-          g.skill = skill.name;
-          g.object = slot.object;
-          sim.segments.push_back(g);
-          if (slot.grasp) {
-            if (scene.contains(slot.object)) scene.attach_cloud(slot.object, sim.q, settings.hand_link, settings.finger_links);
-            sim.held = Attachment{robot.tool_pose(sim.q)};
-            sim.held_object = slot.object;
-          } else {
-            if (scene.holds(slot.object)) scene.detach_to_world(slot.object, sim.q);
-            sim.held.reset();
-          }
-        }
+        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
+          gripper_event(seg, slot.grasp, skill.name, slot.object, false);
         if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
         plan.timings.adapt_s += seconds_since(t_track);
         // After a grasp: lift straight up off the support (the object is held now; features relative to the
@@ -555,7 +541,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           lift.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), up, settings.lift_steps);
           lift.skill = "lift";
           lift.object = slot.object;
-          if (track(lift.hand_targets, lift.kind, "the lift", slot.object, lift.path)) {
+          if (track(lift.hand_targets, lift.kind, "the lift", lift.path)) {
             sim.q = lift.path.back();
             sim.segments.push_back(std::move(lift));
           }
