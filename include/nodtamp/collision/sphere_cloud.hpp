@@ -47,9 +47,10 @@ class SphereCloud {
     if (!std::isfinite(radius) || !(radius > 0.0))
       detail::fail(name + ": point radius must be positive and finite, got " + std::to_string(radius));
     if (!(settings.cell_size > 0.0) || !std::isfinite(settings.cell_size) || settings.max_cells < 8 ||
-        !(settings.max_query_radius >= 0.0) || !(settings.bucket_size >= 0.0))
+        !(settings.max_query_radius >= 0.0) || !std::isfinite(settings.max_query_radius) ||
+        !(settings.bucket_size >= 0.0) || !std::isfinite(settings.bucket_size))
       detail::fail(name + ": SphereCloudSettings need cell_size > 0, max_cells >= 8, max_query_radius >= 0, "
-                          "bucket_size >= 0");
+                          "bucket_size >= 0 (all finite)");
     for (Eigen::Index i = 0; i < points.cols(); ++i)
       if (!points.col(i).allFinite())
         detail::fail(name + ": point " + std::to_string(i) + " contains NaN or infinite coordinates");
@@ -58,6 +59,7 @@ class SphereCloud {
     if (points.cols() == 0) return;
     lo_ = points.rowwise().minCoeff();
     hi_ = points.rowwise().maxCoeff();
+    if (!(hi_ - lo_).allFinite()) detail::fail(name + ": the points span more than the largest finite distance");
     build_buckets(settings);
     build_distance_grid(settings);
   }
@@ -185,15 +187,14 @@ class SphereCloud {
     b_ = settings.bucket_size > 0.0 ? settings.bucket_size : std::max(4.0 * settings.cell_size, 2.0 * radius_);
     const Eigen::Vector3d extent = hi_ - lo_;
     // Keep the bucket count bounded (about 8 per point at most) however spread the points are.
+    // Counted in double: a far-spread cloud (1e30 m) would overflow an int before the bucket size grows.
     for (;;) {
-      std::size_t total = 1;
-      for (int a = 0; a < 3; ++a) {
-        nb_[a] = static_cast<int>(std::floor(extent[a] / b_)) + 1;
-        total *= static_cast<std::size_t>(nb_[a]);
-      }
-      if (total <= 8 * static_cast<std::size_t>(points_.cols()) + 64) break;
+      double total = 1.0;
+      for (int a = 0; a < 3; ++a) total *= std::floor(extent[a] / b_) + 1.0;
+      if (total <= 8.0 * static_cast<double>(points_.cols()) + 64.0) break;
       b_ *= 1.5;
     }
+    for (int a = 0; a < 3; ++a) nb_[a] = static_cast<int>(std::floor(extent[a] / b_)) + 1;
     bucket_origin_ = lo_;
     inv_b_ = 1.0 / b_;
     const std::size_t num_buckets = static_cast<std::size_t>(nb_[0]) * nb_[1] * nb_[2];
@@ -227,11 +228,15 @@ class SphereCloud {
       const double margin = margin_base + std::sqrt(3.0) * h_;
       double cells = 1.0;
       Eigen::Vector3d span = extent + Eigen::Vector3d::Constant(2.0 * margin);
-      nx_ = static_cast<int>(std::ceil(span.x() / h_)) + 1;
-      ny_ = static_cast<int>(std::ceil(span.y() / h_)) + 1;
-      nz_ = static_cast<int>(std::ceil(span.z() / h_)) + 1;
-      cells = static_cast<double>(nx_) * ny_ * nz_;
+      // Counted in double first, as the buckets: the int casts happen only once the count is bounded.
+      const Eigen::Array3d counts = (span / h_).array().ceil() + 1.0;
+      cells = counts.prod();
+      if (!std::isfinite(cells))  // a radius near the largest double: no grid can cover its margin
+        detail::fail("point cloud: radius " + std::to_string(radius_) + " and spread leave no finite distance grid");
       if (cells <= static_cast<double>(settings.max_cells)) {
+        nx_ = static_cast<int>(counts.x());
+        ny_ = static_cast<int>(counts.y());
+        nz_ = static_cast<int>(counts.z());
         grid_origin_ = lo_ - Eigen::Vector3d::Constant(margin);
         break;
       }

@@ -65,6 +65,8 @@ struct Reader {
       std::istringstream ss(line);
       std::vector<std::string> words;
       for (std::string w; ss >> w;) words.push_back(w);
+      // Other whitespace (\v, \f) also separates words: a line of only such characters is blank too.
+      if (words.empty()) continue;
       return words;
     }
     ++line_no;

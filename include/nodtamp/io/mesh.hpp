@@ -246,9 +246,8 @@ inline Eigen::Matrix3Xd parse_ply_points(const std::string& bytes, const std::st
     }
     const std::size_t available = bytes.size() - body;
     if (static_cast<unsigned long long>(vertex_count) > available / std::max<std::size_t>(stride, 1))
-      detail_mesh::fail(source, "truncated: " + std::to_string(vertex_count) + " vertices need " +
-                                    std::to_string(vertex_count * static_cast<long long>(stride)) + " bytes, " +
-                                    std::to_string(available) + " left");
+      detail_mesh::fail(source, "truncated: " + std::to_string(vertex_count) + " vertices of " + std::to_string(stride) +
+                                    " bytes each, " + std::to_string(available) + " bytes left");
     points.resize(3, static_cast<Eigen::Index>(vertex_count));
     const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + body;
     const int axes[3] = {ix, iy, iz};

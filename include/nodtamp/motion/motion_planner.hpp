@@ -6,6 +6,7 @@
 /// random restarts whose accept predicate is checker.valid. plan_to_pose plans to all of them at once (the goal
 /// tree of RRT-Connect has one root per sample), so the planner picks whichever is easiest to reach.
 
+#include <cstdio>
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -93,8 +94,11 @@ PlanResult<typename R::Configuration> plan_to_pose(const R& robot, const C& chec
   if (samples.goals.empty()) {
     PlanResult<Configuration> r;
     r.status = PlanStatus::kInvalidGoal;
-    r.message = "no valid configuration reaches the tool pose after " + std::to_string(samples.ik_calls) +
-                " IK calls (" + samples.message + ")";
+    const Eigen::Vector3d p = world_T_tool.translation();
+    char where[96];
+    std::snprintf(where, sizeof where, " at (%.3f, %.3f, %.3f) m", p.x(), p.y(), p.z());
+    r.message = "no valid configuration reaches the tool pose" + std::string(where) + " after " +
+                std::to_string(samples.ik_calls) + " IK calls (" + samples.message + ")";
     return r;
   }
   return rrt_connect(robot, checker, start, std::span<const Configuration>(samples.goals), settings);

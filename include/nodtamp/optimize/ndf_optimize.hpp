@@ -15,11 +15,13 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <numeric>
 #include <optional>
 #include <string>
@@ -35,6 +37,15 @@ namespace nodtamp::optimize {
 
 using descriptor::Features;
 using descriptor::Points;
+
+/// Gravity-aligned search for objects that stand upright: every pose keeps the tilt of `reference`, so
+/// R = Rot(world_axis, yaw) * reference.linear() and the search runs over x, y, z and the yaw only (4 DOF).
+/// For the right perturbation T exp([rho; omega]) a world yaw is omega = R^T a, and R^T a does not change as
+/// the yaw does, so the allowed tangent directions are fixed per start.
+struct UprightConstraint {
+  Eigen::Vector3d world_axis = Eigen::Vector3d::UnitZ();  ///< the world's up direction (unit after normalising)
+  Eigen::Matrix3d reference = Eigen::Matrix3d::Identity();  ///< a rotation with the tilt every solution shares
+};
 
 /// L2: c = 1/(2M) sum_i |f_i - z_i|^2.  L1: c = 1/M sum_i sum_d (sqrt(r_id^2 + eps^2) - eps), a smooth |r|.
 enum class Loss { kL2, kL1 };
@@ -79,10 +90,17 @@ struct OptimizeSettings {
   // Weights of the feature rows in the coarse stage (empty: the field's coarse_feature_weights() if it has one,
   // else all ones). Smooth, large-scale features there widen the basin of each start.
   Eigen::VectorXd coarse_feature_weights;    // with a FieldWithCenterHint, start translations follow from start rotations
+  // Weights of the feature rows in the fine stage and in the reported cost (empty: all ones). Down-weighting the
+  // coarse, global rows there lets local geometry (a handle, a rim) pin the pose down once the coarse stage has
+  // found the basin.
+  Eigen::VectorXd fine_feature_weights;
   double step_tolerance = 1e-6;   // converged when |xi| (m and rad) falls below this (1 um, 1 urad)
   double cost_tolerance = 1e-10;  // ... or the relative cost decrease does
   double time_limit_s = 1.0;
   std::uint64_t seed = 0;
+  // Yaw-only search (see UprightConstraint): random starts are Rot(axis, uniform yaw) * reference; a warm start
+  // keeps its own tilt. Unset: the full SE(3).
+  std::optional<UprightConstraint> upright;
 };
 
 struct StartStatistics {
@@ -239,6 +257,7 @@ struct StartState {
   se3::Tangent gradient = se3::Tangent::Zero();
   se3::Matrix6 hessian = se3::Matrix6::Zero();
   double lambda = 1e-3;
+  std::optional<Eigen::Vector3d> yaw_axis_local;  // R^T a when the search is yaw-only (UprightConstraint)
   bool evaluated = false;
   bool converged = false;
   // L-BFGS memory
@@ -276,6 +295,21 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
                  "must be >= 0, refine_starts and start_candidates >= 1");
   if (settings.loss == Loss::kL1 && !(settings.l1_epsilon > 0.0)) detail::fail("optimize: l1_epsilon must be > 0");
   if (!(settings.time_limit_s > 0.0)) detail::fail("optimize: time_limit_s must be > 0");
+  if (settings.upright) {
+    detail::require_finite(settings.upright->world_axis, "optimize: upright.world_axis");
+    detail::require_finite(settings.upright->reference, "optimize: upright.reference");
+    if (!(settings.upright->world_axis.norm() > 1e-9)) detail::fail("optimize: upright.world_axis must not be zero");
+    if (!(settings.upright->reference.transpose() * settings.upright->reference).isIdentity(1e-6) ||
+        !(settings.upright->reference.determinant() > 0.0))
+      detail::fail("optimize: upright.reference must be a rotation matrix");
+  }
+  const std::optional<Eigen::Vector3d> up_axis =
+      settings.upright ? std::optional<Eigen::Vector3d>(settings.upright->world_axis.normalized()) : std::nullopt;
+  // Gradient restricted to the allowed tangent directions (translations, and rotation about the local yaw axis).
+  auto project = [](se3::Tangent g, const std::optional<Eigen::Vector3d>& u) {
+    if (u) g.tail<3>() = u->dot(g.tail<3>()) * *u;
+    return g;
+  };
 
   constexpr bool kHasJacobian = descriptor::DescriptorFieldWithJacobian<Field>;
   bool use_lm = kHasJacobian;
@@ -329,7 +363,13 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       !(coarse_weight.sum() > 0.0))
     detail::fail("optimize: coarse_feature_weights must be " + std::to_string(dim) +
                  " finite non-negative values, not all zero");
-  auto fine = make_problem(all, ones);
+  Eigen::VectorXd fine_weight = ones;
+  if (settings.fine_feature_weights.size() > 0) fine_weight = settings.fine_feature_weights;
+  if (fine_weight.size() != dim || !fine_weight.allFinite() || (fine_weight.array() < 0.0).any() ||
+      !(fine_weight.sum() > 0.0))
+    detail::fail("optimize: fine_feature_weights must be " + std::to_string(dim) +
+                 " finite non-negative values, not all zero");
+  auto fine = make_problem(all, fine_weight);
   const bool use_coarse = settings.coarse_queries > 0 && settings.coarse_queries < m;
   const bool use_mid = settings.refine_queries > 0 && settings.refine_queries < m;
   // Seeded random subsets (the coarse one inside the refinement one): they sample the query volume like the whole
@@ -344,7 +384,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     return idx;
   };
   auto coarse = make_problem(use_coarse ? prefix(settings.coarse_queries) : all, coarse_weight);
-  auto mid = make_problem(use_mid ? prefix(settings.refine_queries) : all, ones);
+  auto mid = make_problem(use_mid ? prefix(settings.refine_queries) : all, fine_weight);
 
   // ---- one iteration of the chosen method on one start; returns false when the start has stopped
   auto evaluate = [&](detail_opt::Problem<Field>& prob, detail_opt::StartState& st, const se3::Pose& T) {
@@ -355,7 +395,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     } else {
       e = prob.evaluate_gradient(T);
     }
-    (void)st;
+    if (st.yaw_axis_local) e.gradient = project(e.gradient, st.yaw_axis_local);
     return e;
   };
   auto begin = [&](detail_opt::Problem<Field>& prob, detail_opt::StartState& st) {
@@ -376,7 +416,20 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       const double diag_floor = 1e-12 * std::max(st.hessian.diagonal().maxCoeff(), 1e-300);
       se3::Matrix6 damped = st.hessian;
       for (int k = 0; k < 6; ++k) damped(k, k) += st.lambda * std::max(st.hessian(k, k), diag_floor) + diag_floor;
-      const se3::Tangent xi = damped.ldlt().solve(-st.gradient);
+      se3::Tangent xi;
+      if (st.yaw_axis_local) {
+        // Reduced 4-DOF system in the basis B = [I 0; 0 u]: (B^T H B + damping) y = -B^T g, xi = B y.
+        const Eigen::Vector3d& u = *st.yaw_axis_local;
+        Eigen::Matrix<double, 6, 4> B = Eigen::Matrix<double, 6, 4>::Zero();
+        B.topLeftCorner<3, 3>().setIdentity();
+        B.block<3, 1>(3, 3) = u;
+        Eigen::Matrix4d H4 = B.transpose() * st.hessian * B;
+        const double floor4 = 1e-12 * std::max(H4.diagonal().maxCoeff(), 1e-300);
+        for (int k = 0; k < 4; ++k) H4(k, k) += st.lambda * std::max(H4(k, k), floor4) + floor4;
+        xi = B * H4.ldlt().solve(-(B.transpose() * st.gradient));
+      } else {
+        xi = damped.ldlt().solve(-st.gradient);
+      }
       if (!xi.allFinite()) { st.converged = true; return false; }
       const se3::Pose T_new = st.T * se3::exp(xi);
       const auto e = evaluate(prob, st, T_new);
@@ -446,6 +499,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
   if (warm_start) {
     states.push_back({});
     states.back().T = *warm_start;
+    if (up_axis) states.back().yaw_axis_local = warm_start->linear().transpose() * *up_axis;
     result.starts.push_back({});
     result.starts.back().initial_pose = *warm_start;
     result.starts.back().warm = true;
@@ -455,7 +509,10 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     if (num_random > 0 && settings.use_center_hint) center_local = field.locate_center(shape, local_points, target);
   }
   auto random_start = [&] {
-    const Eigen::Matrix3d R = so3::random_rotation(rng);
+    const Eigen::Matrix3d R =
+        up_axis ? Eigen::Matrix3d(Eigen::AngleAxisd(2.0 * std::numbers::pi * unit(rng), *up_axis).toRotationMatrix() *
+                                  settings.upright->reference)
+                : so3::random_rotation(rng);
     Eigen::Vector3d t;
     if (center_local) {
       t = center - R * *center_local;  // T c_local = c: the start puts the queries where the target says
@@ -467,6 +524,8 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     return se3::make_pose(R, t);
   };
   for (int k = 0; k < num_random; ++k) {
+    // Screening costs start_candidates evaluations per start: honour the clock here too (keeping one start).
+    if (k > 0 && out_of_time()) { timed_out = true; break; }
     se3::Pose T = random_start();
     if (settings.start_candidates > 1 && settings.coarse_iterations > 0) {
       double best = coarse.evaluate_cost(T);
@@ -478,6 +537,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     }
     states.push_back({});
     states.back().T = T;
+    if (up_axis) states.back().yaw_axis_local = T.linear().transpose() * *up_axis;
     result.starts.push_back({});
     result.starts.back().initial_pose = T;
   }

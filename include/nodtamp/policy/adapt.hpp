@@ -30,6 +30,21 @@ inline std::size_t contact_index(const skills::Skill& skill) {
   return skill.size() == 0 ? 0 : skill.size() - 1;
 }
 
+/// True when the skill lets go of its object at its contact step (the gripper opens there).
+inline bool releases_at_contact(const skills::Skill& skill) {
+  const std::size_t c = contact_index(skill);
+  return c >= 1 && c < skill.gripper.size() && skill.gripper[c] > 0.5 && skill.gripper[c - 1] < 0.5;
+}
+
+/// The step whose object pose anchors an adaptation: the contact step for a grasp, and for a release the step
+/// before it, the last one with the object still in the hand. A demonstration records the object where it came to
+/// rest once released (after a drop of up to a few centimetres), and the hand pose at release must be paired with
+/// the object pose while held: hand = world_T_f T_z^-1 world_T_ee_grasp holds only while the object is in the hand.
+inline std::size_t anchor_index(const skills::Skill& skill) {
+  const std::size_t c = contact_index(skill);
+  return releases_at_contact(skill) ? c - 1 : c;
+}
+
 /// The scene-graph entry G[o] for an object held by the hand.
 struct Attachment {
   se3::Pose world_T_ee_grasp = se3::Pose::Identity();  ///< hand pose when the object was grasped
@@ -52,7 +67,12 @@ struct AdaptSettings {
   /// Optimize every `stride`-th step (and the last); steps in between follow the demonstration rigidly relative to
   /// their nearest optimized neighbours. 1 optimizes every step, as the paper does.
   int stride = 1;
-  /// Gravity prior for the cold contact step: the angle between frame f's z axis and the world's up direction
+  /// Objects stand upright on a support in the demonstration and now (every task of the reference world): each
+  /// step then searches x, y, z and the yaw about the world's vertical only (optimize::UprightConstraint), with
+  /// the tilt of the demonstrated frame, world_T_object_demo * object_T_frame(t). A 4-DOF search has far fewer
+  /// wrong basins than SE(3) (tilted grasps, grasps from below). false: the full SE(3) with the prior below.
+  bool upright_objects = true;
+  /// Gravity prior for the cold contact step (SE(3) search only): the angle between frame f's z axis and the world's up direction
   /// should be within this of the demonstration's (objects standing upright in both); up to `prior_retries` more
   /// cold runs with other seeds look for a solution that is. 0 disables the prior (objects in any orientation).
   double upright_prior_rad = 0.8;
@@ -97,10 +117,17 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   // The chain of warm starts begins at the contact step, where the hand is nearest the object and the features
   // pin the pose down best; far from the object (the start of an approach) a near-symmetric object leaves the
   // pose ambiguous, and a chain started there inherits the ambiguity.
-  const std::size_t anchor = std::min(contact_index(skill), n - 1);
+  // After a release (held objects only) the hand follows the demonstrated hand motion relative to the fixture
+  // from the last held step on: the object stays where it was let go, so the steps after carry no new
+  // information about where it is, and the attachment formula no longer applies.
+  const bool release = attachment.has_value() && releases_at_contact(skill);
+  const std::size_t anchor = std::min(release ? anchor_index(skill) : contact_index(skill), n - 1);
+  const std::size_t last_optimized = release ? anchor : n - 1;
   auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
     optimize::OptimizeSettings s = from ? settings.next_steps : settings.first_step;
     s.seed = settings.seed * 7919 + t;
+    if (settings.upright_objects)
+      s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), (skill.world_T_object_demo * skill.object_T_frame[t]).linear()};
     // Warm start: the previous solution moved by the demonstrated motion between the two steps.
     std::optional<se3::Pose> prediction;
     if (from) prediction = T_z[*from] * se3::inverse(skill.object_T_frame[*from]) * skill.object_T_frame[t];
@@ -122,7 +149,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     out.query_evaluations += r.query_evaluations;
   };
   run(anchor, std::nullopt);
-  if (settings.upright_prior_rad > 0.0) {
+  if (!settings.upright_objects && settings.upright_prior_rad > 0.0) {
     const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
     const double demo_angle =
         std::acos(std::clamp((skill.world_T_object_demo * skill.object_T_frame[anchor]).linear().col(2).dot(up), -1.0, 1.0));
@@ -140,8 +167,8 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     }
   }
   const std::size_t stride = static_cast<std::size_t>(settings.stride);
-  for (std::size_t last = anchor; last + 1 < n;) {  // forward from the anchor
-    const std::size_t t = std::min(last + stride, n - 1);
+  for (std::size_t last = anchor; last + 1 <= last_optimized;) {  // forward from the anchor
+    const std::size_t t = std::min(last + stride, last_optimized);
     run(t, last);
     last = t;
   }
@@ -154,15 +181,24 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   // T_z(t) = T_z(k) * o_T_f(k)^-1 * o_T_f(t).
   for (std::size_t t = 0; t < n; ++t) {
     if (optimized[t]) continue;
+    if (t > last_optimized) {  // released: the object rests where the last held step put it
+      T_z[t] = T_z[last_optimized];
+      continue;
+    }
     std::size_t k = t;  // nearest optimized step towards the anchor
     while (!optimized[k]) k = k < anchor ? k + 1 : k - 1;
     T_z[t] = T_z[k] * se3::inverse(skill.object_T_frame[k]) * skill.object_T_frame[t];
   }
+  // f_T_ee(t) = o_T_f(t)^-1 o_T_ee(t): the demonstrated hand in the fixture frame (the fixture does not move).
+  auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };
   for (std::size_t t = 0; t < n; ++t) {
     se3::Pose world_T_ee;
     if (!attachment) {
       // f = ee: T_z is the hand target. f = some other frame of a free object: keep the demonstrated ee offset.
       world_T_ee = skill.grasps() ? T_z[t] : T_z[t] * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t];
+    } else if (t > last_optimized) {
+      // world_T_ee(t) = world_T_ee(r) f_T_ee(r)^-1 f_T_ee(t), r the last held step: the demonstrated retreat.
+      world_T_ee = out.world_T_ee[last_optimized] * se3::inverse(frame_T_ee(last_optimized)) * frame_T_ee(t);
     } else {
       world_T_ee = *world_T_frame * se3::inverse(T_z[t]) * attachment->world_T_ee_grasp;
     }

@@ -194,6 +194,10 @@ struct PolicySettings {
   double cloud_radius = 0.005;            ///< each observed point is a sphere of this radius (paper 4.3)
   int interpolation_steps = 20;           ///< straight-line transitions (no motion planning)
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
+  /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
+  /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
+  /// nearest contact, and the motion planner lets the hand start in contact with what it just released.
+  double post_release_retreat = 0.06;
   double lift_height = 0.15;              ///< m: a pick without a target ends by lifting the hand this much
   int lift_steps = 15;
   int max_plans = 4;                      ///< skill plans tried per placement order
@@ -395,6 +399,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             // NDF-ESTIMATE of the object pose, then the demonstrated poses rigidly: T_obj_now T_obj_src^-1 T_src[t].
             auto s = settings.adapt.first_step;
             s.seed = settings.seed + 101 * i;
+            if (settings.adapt.upright_objects)
+              s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), skill.world_T_object_demo.linear()};
             const auto est = optimize::optimize(field, shapes.at(slot.object), library.queries.object.at(skill.category),
                                                 library.object_features[static_cast<std::size_t>(k)], s);
             for (std::size_t t = 0; t < skill.size(); ++t) targets.push_back(est.world_T_local * skill.object_T_ee[t]);
@@ -407,8 +413,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           skills::Skill view = skill;
           std::vector<descriptor::Features> z = library.trajectories[static_cast<std::size_t>(k)];
           if (method.adaptation == Adaptation::kKeyFrame) {
-            // Only the contact step, where the gripper command changes (or the last step).
-            const std::size_t c = contact_index(skill);
+            // Only the key frame: the contact step, where the gripper command changes (the step before it for a
+            // release, see anchor_index), or the last step.
+            const std::size_t c = anchor_index(skill);
             view.object_T_frame = {skill.object_T_frame[c]};
             view.object_T_ee = {skill.object_T_ee[c]};
             view.gripper = {skill.gripper[c]};
@@ -529,6 +536,20 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
           gripper_event(seg, slot.grasp, skill.name, slot.object, false);
         if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
+        if (failure.empty() && !slot.grasp && !sim.held && settings.post_release_retreat > 0.0) {
+          Segment retreat;
+          retreat.kind = Segment::Kind::kInterpolation;
+          const se3::Pose from = robot.tool_pose(sim.q);
+          se3::Pose back = from;
+          back.translation() -= settings.post_release_retreat * from.linear().col(2);
+          retreat.hand_targets = detail_policy::straight_line(from, back, settings.lift_steps);
+          retreat.skill = "retreat";
+          retreat.object = slot.object;
+          if (track(retreat.hand_targets, retreat.kind, "the retreat", retreat.path)) {
+            sim.q = retreat.path.back();
+            sim.segments.push_back(std::move(retreat));
+          }
+        }
         plan.timings.adapt_s += seconds_since(t_track);
         // After a grasp: lift straight up off the support (the object is held now; features relative to the
         // object cannot express a lift), and for a pick without a target, on to the lift height.

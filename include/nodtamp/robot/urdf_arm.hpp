@@ -10,10 +10,12 @@
 /// metres), '#' starting a comment.
 /// Thread safety: const members are safe from several threads.
 
+#include <tinyxml.h>  // urdfdom parses with TinyXML (linked through urdfdom::urdfdom_model)
 #include <urdf_parser/urdf_parser.h>
 
 #include <Eigen/Geometry>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -30,6 +32,7 @@ class UrdfArm {
   static UrdfArm from_string(const std::string& urdf_xml, const std::string& base_link, const std::string& tip_link,
                              const se3::Pose& tip_T_tool = se3::Pose::Identity(), const std::string& source = "<string>") {
     se3::require_pose(tip_T_tool, "UrdfArm tip_T_tool");
+    check_joint_tree(urdf_xml, source);
     urdf::ModelInterfaceSharedPtr model;
     try {
       model = urdf::parseURDF(urdf_xml);
@@ -94,6 +97,59 @@ class UrdfArm {
     arm.lower_ = Eigen::Map<const Eigen::VectorXd>(lo.data(), static_cast<Eigen::Index>(lo.size()));
     arm.upper_ = Eigen::Map<const Eigen::VectorXd>(hi.data(), static_cast<Eigen::Index>(hi.size()));
     return arm;
+  }
+
+  /// Checks what urdfdom handles badly before it sees the text: bytes that are not UTF-8 (TinyXML reads past the
+  /// end of a truncated sequence), joint graphs that are not a forest (a joint whose parent is its child, a link
+  /// with two parent joints, a cycle: urdfdom links them into shared_ptr cycles it never frees, and its message
+  /// does not say which joint is wrong), revolute and prismatic joints without <limit> (urdfdom's reason goes to
+  /// the console only). Found by tests/fuzz/urdf_fuzz.cpp.
+  static void check_joint_tree(const std::string& urdf_xml, const std::string& source) {
+    // TinyXML (which urdfdom uses too) steps over a UTF-8 lead byte's whole sequence without looking, so a
+    // truncated sequence at the end of the text makes it read past the buffer: only valid UTF-8 goes in.
+    for (std::size_t i = 0; i < urdf_xml.size();) {
+      const auto lead = static_cast<unsigned char>(urdf_xml[i]);
+      const std::size_t length = lead < 0x80 ? 1 : lead >= 0xC2 && lead <= 0xDF ? 2 : lead >= 0xE0 && lead <= 0xEF ? 3
+                                 : lead >= 0xF0 && lead <= 0xF4 ? 4 : 0;
+      bool valid = length > 0 && i + length <= urdf_xml.size();
+      for (std::size_t k = 1; valid && k < length; ++k)
+        valid = (static_cast<unsigned char>(urdf_xml[i + k]) & 0xC0) == 0x80;
+      if (!valid) throw FileError("URDF " + source + ": byte " + std::to_string(i) + " is not valid UTF-8");
+      if (lead == 0) throw FileError("URDF " + source + ": byte " + std::to_string(i) + " is a NUL character");
+      i += length;
+    }
+    TiXmlDocument doc;
+    doc.Parse(urdf_xml.c_str());
+    if (doc.Error()) throw FileError("URDF " + source + ": not well-formed XML (" + doc.ErrorDesc() + ")");
+    const TiXmlElement* robot_xml = doc.FirstChildElement("robot");
+    if (!robot_xml) throw FileError("URDF " + source + ": no <robot> element");
+    std::map<std::string, std::string> parent_of;  // child link -> parent link
+    for (const TiXmlElement* j = robot_xml->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
+      const char* name = j->Attribute("name");
+      const std::string joint = name ? name : "?";
+      const TiXmlElement* parent = j->FirstChildElement("parent");
+      const TiXmlElement* child = j->FirstChildElement("child");
+      const char* parent_link = parent ? parent->Attribute("link") : nullptr;
+      const char* child_link = child ? child->Attribute("link") : nullptr;
+      // urdfdom rejects these too, but says why only on the console.
+      const char* type = j->Attribute("type");
+      if (type && (std::string(type) == "revolute" || std::string(type) == "prismatic") && !j->FirstChildElement("limit"))
+        throw FileError("URDF " + source + ": joint '" + joint + "' has no <limit>");
+      if (!parent_link || !child_link) continue;  // urdfdom reports the missing element
+      if (std::string(parent_link) == child_link)
+        throw FileError("URDF " + source + ": joint '" + joint + "' connects link '" + child_link + "' to itself");
+      if (!parent_of.emplace(child_link, parent_link).second)
+        throw FileError("URDF " + source + ": link '" + child_link + "' is the child of more than one joint ('" +
+                        joint + "' is one)");
+    }
+    for (const auto& [start, unused] : parent_of) {
+      std::string link = start;
+      for (std::size_t steps = 0; parent_of.count(link); ++steps) {
+        if (steps > parent_of.size())
+          throw FileError("URDF " + source + ": the joints form a cycle through link '" + start + "'");
+        link = parent_of.at(link);
+      }
+    }
   }
 
   static UrdfArm from_file(const std::string& path, const std::string& base_link, const std::string& tip_link,

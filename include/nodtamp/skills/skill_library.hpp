@@ -131,9 +131,10 @@ inline std::vector<Skill> read_skills(std::istream& in, const std::string& sourc
     s.world_T_object_demo = r.pose("object_demo pose");
     r.expect("cloud");
     const long points = r.count("cloud size", 10'000'000);
-    s.object_cloud.resize(3, points);
-    for (long i = 0; i < points; ++i)
-      for (int a = 0; a < 3; ++a) s.object_cloud(a, i) = r.number("cloud point");
+    // Grown as the numbers arrive, so a large count in a short (truncated or corrupted) file allocates nothing.
+    std::vector<double> xyz;
+    for (long i = 0; i < 3 * points; ++i) xyz.push_back(r.number("cloud point"));
+    s.object_cloud = Eigen::Map<const Eigen::Matrix3Xd>(xyz.data(), 3, points);
     r.expect("steps");
     const long steps = r.count("step count", 10'000'000);
     for (long t = 0; t < steps; ++t) {

@@ -31,6 +31,9 @@ struct PlanPicture {
   std::vector<std::vector<Eigen::Vector3d>> outlines;  ///< optional true geometry, drawn as faint points
   std::vector<PathPiece> path;
   std::vector<Eigen::Vector3d> key_frames;  ///< e.g. grasp and release points
+  /// Optional: the arm at key frames (e.g. start, grasp, release), each a polyline through its link origins from
+  /// the base to the tool, world frame.
+  std::vector<std::vector<Eigen::Vector3d>> arm_key_frames;
   std::optional<Eigen::Vector3d> failure;   ///< where it failed, if it did
   std::string failure_text;
 };
@@ -71,6 +74,8 @@ inline std::string render_svg(const PlanPicture& pic) {
     for (Eigen::Index i = 0; i < c.cols(); ++i) grow(c.col(i));
   for (const auto& piece : pic.path)
     for (const auto& p : piece.points) grow(p);
+  for (const auto& arm : pic.arm_key_frames)
+    for (const auto& p : arm) grow(p);
   if (!(lo.array() <= hi.array()).all()) {
     lo = Eigen::Vector3d::Zero();
     hi = Eigen::Vector3d::Ones();
@@ -121,6 +126,16 @@ inline std::string render_svg(const PlanPicture& pic) {
         svg << "<text x=\"" << s.x() + 6 << "\" y=\"" << s.y() - 6 << "\" fill=\"" << colour << "\">" << detail_svg::escape(name) << "</text>\n";
       }
     }
+    for (const auto& arm : pic.arm_key_frames) {  // under the hand path, so the path stays readable
+      if (arm.size() < 2) continue;
+      svg << "<polyline fill=\"none\" stroke=\"#444444\" stroke-opacity=\"0.55\" stroke-width=\"3\" "
+             "stroke-linejoin=\"round\" points=\"";
+      for (const auto& p : arm) {
+        const auto s = to_screen(p, view);
+        svg << s.x() << ',' << s.y() << ' ';
+      }
+      svg << "\"/>\n";
+    }
     for (const auto& piece : pic.path) {
       if (piece.points.size() < 2) continue;
       svg << "<polyline fill=\"none\" stroke=\"" << detail_svg::colour_of(piece.kind) << "\" stroke-width=\"2\" points=\"";
@@ -153,7 +168,8 @@ inline std::string render_svg(const PlanPicture& pic) {
     svg << "<text x=\"" << margin << "\" y=\"" << ly + 22 << "\" fill=\"red\">failure: " << detail_svg::escape(pic.failure_text)
         << "</text>\n";
   else
-    svg << "<text x=\"" << margin << "\" y=\"" << ly + 22 << "\">circles: grasp and release points</text>\n";
+    svg << "<text x=\"" << margin << "\" y=\"" << ly + 22 << "\">circles: grasp and release points"
+        << (pic.arm_key_frames.empty() ? "" : "; grey: the arm at key frames") << "</text>\n";
   svg << "</svg>\n";
   return svg.str();
 }

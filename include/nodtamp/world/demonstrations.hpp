@@ -158,6 +158,10 @@ struct ScriptedDemo {
   robot::PandaArm::Configuration final_configuration;
 };
 
+/// The rim demonstration lets go of the mug this far above the bin's floor: a small drop, and a margin for the
+/// height error of an adapted placement (a mug held by its rim ends lower in the hand the taller it is).
+inline constexpr double kBinReleaseHeight = 0.02;
+
 inline ScriptedDemo script_demonstration(DemoKind kind, const Scene& scene, double rate_hz = 20.0) {
   Executor ex(scene.world, robot::PandaArm(), scene.start);
   DemoRecorder rec(ex, to_string(kind), rate_hz);
@@ -175,7 +179,7 @@ inline ScriptedDemo script_demonstration(DemoKind kind, const Scene& scene, doub
     if (ok) {
       const se3::Pose mug_T_tool = ex.world().body("mug").world_T_body.inverse() * ex.tool_pose();
       const double floor = bin.interior.lo.z();
-      const se3::Pose place_mug = bin.world_T_body * upright_pose(0.0, 0.0, floor + 0.008, 0.0);
+      const se3::Pose place_mug = bin.world_T_body * upright_pose(0.0, 0.0, floor + kBinReleaseHeight, 0.0);
       const se3::Pose place = place_mug * mug_T_tool;
       const se3::Pose lift = translated(grasp, {0, 0, 0.15});
       const se3::Pose above = translated(place, {0, 0, 0.12});

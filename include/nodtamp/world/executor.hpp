@@ -199,7 +199,7 @@ class Executor {
     const int n = std::max(1, static_cast<int>(std::ceil((target - opening_) / (2.0 * settings_.max_check_displacement))));
     const double from = opening_;
     for (int k = 1; k <= n; ++k) {
-      const double o = from + (target - from) * k / n;
+      const double o = k == n ? target : from + (target - from) * k / n;  // exactly the maximum at the end
       if (auto hit = first_collision(q_, o)) return fail(ExecutionStatus::kCollision, "opening the fingers: " + *hit);
       opening_ = o;
     }
@@ -357,17 +357,20 @@ class Executor {
     const Box foot = bounds_of(verts);
     struct Contact { Eigen::Vector3d p; double d; int body; };
     std::vector<Contact> contacts;
+    // Rays start kContactTolerance back, so that a body released while touching (or within the collision
+    // tolerance of) a surface rests on it instead of falling through to the next surface below.
+    const double back = kContactTolerance;
     for (const auto& v : verts) {
-      const RayHit h = others.intersect(v, down, 10.0, -1e-9);
-      if (h.hit) contacts.push_back({v, h.t, h.tag});
+      const RayHit h = others.intersect(v + back * up, down, 10.0, -1e-9);
+      if (h.hit) contacts.push_back({v, h.t - back, h.tag});
     }
     for (std::size_t j = 0; j < world_.bodies.size(); ++j) {
       if (static_cast<int>(j) == i) continue;
       for (const auto& lv : world_.bodies[j].mesh.vertices) {
         const Eigen::Vector3d v = world_.bodies[j].world_T_body * lv;
         if (v.x() < foot.lo.x() || v.x() > foot.hi.x() || v.y() < foot.lo.y() || v.y() > foot.hi.y() || v.z() > foot.hi.z()) continue;
-        const RayHit h = self.intersect(v, up, 10.0, -1e-9);
-        if (h.hit) contacts.push_back({v, h.t, static_cast<int>(j)});
+        const RayHit h = self.intersect(v - back * up, up, 10.0, -1e-9);
+        if (h.hit) contacts.push_back({v, h.t - back, static_cast<int>(j)});
       }
     }
     std::ostringstream out;
@@ -382,7 +385,7 @@ class Executor {
     int support = -1;
     for (const auto& c : contacts)
       if (c.d < drop) { drop = c.d; support = c.body; }
-    drop = std::max(drop, 0.0);
+    drop = std::max(drop, -back);  // a negative drop lifts a body that sinks into its support by rounding
     b.world_T_body.translation().z() -= drop;
     std::vector<Eigen::Vector2d> touching;
     for (const auto& c : contacts)

@@ -162,7 +162,8 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
 namespace nodtamp::world {
 
 /// A picture of a trial: the observed clouds, the true meshes (faint), the hand path by kind, grasp/release
-/// points, and where the executor stopped if it failed.
+/// points, the arm at the start and at each grasp/release, and where the executor stopped if it failed.
+/// Draw it with viz::render_svg (plan_svg.hpp) or viz::render_html (plan_html.hpp).
 template <class Configuration>
 viz::PlanPicture picture_of(const Task& task, const TrialResult<Configuration>& trial, const std::string& method) {
   using Kind = typename policy::PlanSegment<Configuration>::Kind;
@@ -184,10 +185,22 @@ viz::PlanPicture picture_of(const Task& task, const TrialResult<Configuration>& 
     pic.outlines.push_back(std::move(pts));
   }
   const robot::PandaArm arm;
+  // The arm at a key frame: a polyline through the origins of the base, link1..link7 and the hand, then the TCP.
+  auto arm_polyline = [&arm](const robot::PandaArm::Configuration& q) {
+    std::array<se3::Pose, robot::PandaArm::kNumLinks> world_T_links;
+    arm.link_poses(q, world_T_links);
+    std::vector<Eigen::Vector3d> polyline;
+    for (int link = 0; link <= robot::PandaArm::kHand; ++link) polyline.push_back(world_T_links[link].translation());
+    polyline.push_back(arm.tool_pose(q).translation());
+    return polyline;
+  };
+  Configuration last_q = task.scene.start;
+  pic.arm_key_frames.push_back(arm_polyline(last_q));  // the start
   Eigen::Vector3d last = arm.tool_pose(task.scene.start).translation();
   for (const auto& seg : trial.plan.segments) {
     if (seg.kind == Kind::kCloseGripper || seg.kind == Kind::kOpenGripper) {
       pic.key_frames.push_back(last);
+      pic.arm_key_frames.push_back(arm_polyline(last_q));  // grasp or release
       continue;
     }
     viz::PathPiece piece;
@@ -195,6 +208,7 @@ viz::PlanPicture picture_of(const Task& task, const TrialResult<Configuration>& 
     piece.label = seg.skill;
     piece.points.push_back(last);
     for (const auto& q : seg.path) piece.points.push_back(arm.tool_pose(q).translation());
+    if (!seg.path.empty()) last_q = seg.path.back();
     last = piece.points.back();
     pic.path.push_back(std::move(piece));
   }

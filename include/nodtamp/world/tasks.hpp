@@ -48,6 +48,10 @@ struct TaskSettings {
   /// Mugs that go into the cabinet have their handle within this angle of the direction towards the robot, so
   /// that a side grasp on the handle is reachable; every other mug gets a uniform yaw.
   double cabinet_mug_handle_spread = 0.5 * std::numbers::pi;
+  /// Fixture centres stay within this distance of the robot base (x-y): the demonstrated placements approach from
+  /// above (bins) or from the front (cabinet) with the hand's yaw set by the grasp, and beyond ~0.7 m such poses
+  /// leave the Panda's workspace for many yaws (measured: IK fails at 0.78 m, 0.2 m above the table).
+  double max_fixture_reach = 0.70;
 };
 
 struct Task {
@@ -89,10 +93,10 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
           if ((f.c - c).norm() < f.r + r + settings.clearance) return false;
         return true;
       };
-      auto place = [&](double r, double x0, double x1, double y0, double y1) {
+      auto place = [&](double r, double x0, double x1, double y0, double y1, double max_reach = 1e9) {
         for (int attempt = 0; attempt < 2000; ++attempt) {
           const Eigen::Vector2d c(U(x0, x1), U(y0, y1));
-          if (free_at(c, r)) {
+          if (c.norm() <= max_reach && free_at(c, r)) {
             taken.push_back({c, r});
             return c;
           }
@@ -114,7 +118,8 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         const MugParameters& m = reference_mug(t.mug_indices[0]);
         const CabinetParameters cp = cabinet_for_mug(m);
         const double yaw = U(-0.35, 0.35);
-        const Eigen::Vector2d c = place(0.5 * std::hypot(cp.depth + 2 * cp.wall_thickness, cp.opening_width + 2 * cp.wall_thickness), 0.72, 0.82, -0.30, 0.30);
+        const Eigen::Vector2d c = place(0.5 * std::hypot(cp.depth + 2 * cp.wall_thickness, cp.opening_width + 2 * cp.wall_thickness), 0.64, 0.76, -0.30, 0.30,
+                                   settings.max_fixture_reach + 0.05);
         // c is the footprint centre; the cabinet frame sits at the front face, half a depth towards the robot.
         const Eigen::Vector2d dir(std::cos(yaw), std::sin(yaw));
         const Eigen::Vector2d front = c - 0.5 * (cp.depth + cp.wall_thickness) * dir;
@@ -124,8 +129,10 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
       for (int i = 0; i < n_bins; ++i) {
         const std::string name = n_bins == 1 ? "bin" : (i == 0 ? "bin_a" : "bin_b");
         const double r = 0.5 * std::hypot(bp.inner_length + 2 * bp.wall_thickness, bp.inner_width + 2 * bp.wall_thickness);
-        const Eigen::Vector2d c = n_bins == 1 ? place(r, 0.45, 0.75, -0.42, 0.42)
-                                              : (i == 0 ? place(r, 0.45, 0.80, 0.18, 0.45) : place(r, 0.45, 0.80, -0.45, -0.18));
+        const double reach = settings.max_fixture_reach;
+        const Eigen::Vector2d c = n_bins == 1 ? place(r, 0.45, 0.75, -0.42, 0.42, reach)
+                                              : (i == 0 ? place(r, 0.40, 0.75, 0.18, 0.45, reach)
+                                                        : place(r, 0.40, 0.75, -0.45, -0.18, reach));
         t.scene.world.add(make_bin(name, bp, upright_pose(c.x(), c.y(), 0.0, U(-std::numbers::pi, std::numbers::pi))));
       }
       for (int i = 0; i < n_mugs; ++i) {
