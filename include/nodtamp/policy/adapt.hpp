@@ -11,6 +11,7 @@
 ///   we ask world_T_o * o_T_f(t) = world_T_f).
 /// Thread safety: reentrant; the field and shape are only read.
 
+#include <algorithm>
 #include <chrono>
 #include <optional>
 #include <string>
@@ -48,7 +49,22 @@ inline std::size_t anchor_index(const skills::Skill& skill) {
 /// The scene-graph entry G[o] for an object held by the hand.
 struct Attachment {
   se3::Pose world_T_ee_grasp = se3::Pose::Identity();  ///< hand pose when the object was grasped
+  /// The height (world z) of the bottom of the held object's cloud as observed before the grasp (see
+  /// lowest_height); with it, placements of upright objects align the bottom with the demonstration's.
+  std::optional<double> observed_bottom_z;
 };
+
+/// A robust lowest height of a cloud: the z below which `fraction` of its points lie (sensor noise and stray
+/// points do not move it the way the minimum would).
+inline double lowest_height(const descriptor::Points& cloud, double fraction = 0.02) {
+  if (cloud.cols() == 0) detail::fail("lowest_height: empty cloud");
+  std::vector<double> z;
+  z.reserve(static_cast<std::size_t>(cloud.cols()));
+  for (Eigen::Index i = 0; i < cloud.cols(); ++i) z.push_back(cloud(2, i));
+  const std::size_t k = std::min(z.size() - 1, static_cast<std::size_t>(fraction * static_cast<double>(z.size())));
+  std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
+  return z[k];
+}
 
 struct AdaptSettings {
   /// The contact step: cold, many random starts (it anchors the whole chain, so it gets more than the default).
@@ -77,6 +93,11 @@ struct AdaptSettings {
   /// cold runs with other seeds look for a solution that is. 0 disables the prior (objects in any orientation).
   double upright_prior_rad = 0.8;
   int prior_retries = 3;
+  /// Placements of upright objects (with Attachment::observed_bottom_z): shift the adapted placement vertically
+  /// so that the object's bottom ends as high above the fixture as the demonstration's did. Descriptor matching
+  /// aligns shapes as wholes; a taller mug then ends lower (its centroid sits higher), which a tight cabinet does
+  /// not forgive. Gravity makes the bottom what a placement is about.
+  bool align_support = true;
   /// A warm-started step whose optimum lies farther than this from the demonstrated motion is replaced by it.
   double max_step_deviation = 0.01;           ///< m
   double max_step_rotation_deviation = 0.15;  ///< rad
@@ -91,6 +112,7 @@ struct AdaptedSkill {
   double mean_cost = 0.0;
   int optimizations = 0;
   int rejected_steps = 0;             ///< warm steps replaced by the demonstrated motion
+  double support_shift = 0.0;         ///< m, the vertical shift of align_support (0 when not applied)
   long long query_evaluations = 0;
   double time_s = 0.0;
 };
@@ -126,8 +148,12 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
     optimize::OptimizeSettings s = from ? settings.next_steps : settings.first_step;
     s.seed = settings.seed * 7919 + t;
-    if (settings.upright_objects)
+    if (settings.upright_objects) {
       s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), (skill.world_T_object_demo * skill.object_T_frame[t]).linear()};
+      // Starts about the cloud's centre rather than the field's centre hint: the hint derives translations from
+      // random rotations, and on mug 4 (narrow, tall, reverse taper) it sent every rim-grasp start 46 mm low.
+      s.use_center_hint = false;
+    }
     // Warm start: the previous solution moved by the demonstrated motion between the two steps.
     std::optional<se3::Pose> prediction;
     if (from) prediction = T_z[*from] * se3::inverse(skill.object_T_frame[*from]) * skill.object_T_frame[t];
@@ -188,6 +214,18 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     std::size_t k = t;  // nearest optimized step towards the anchor
     while (!optimized[k]) k = k < anchor ? k + 1 : k - 1;
     T_z[t] = T_z[k] * se3::inverse(skill.object_T_frame[k]) * skill.object_T_frame[t];
+  }
+  if (release && settings.upright_objects && settings.align_support && attachment->observed_bottom_z &&
+      skill.object_cloud.cols() > 0) {
+    // Heights in frame f (vertical z, upright): h = bottom z - frame origin z, in the demonstration and now.
+    descriptor::Points demo_world = skill.world_T_object_demo.linear() * skill.object_cloud;
+    demo_world.colwise() += skill.world_T_object_demo.translation();
+    const double demo_bottom_in_object = lowest_height(demo_world) - skill.world_T_object_demo.translation().z();
+    const double h_demo = demo_bottom_in_object - skill.object_T_frame[anchor].translation().z();
+    const double h_now = *attachment->observed_bottom_z - T_z[anchor].translation().z();
+    const se3::Pose shift = se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, h_now - h_demo));
+    for (auto& T : T_z) T = T * shift;
+    out.support_shift = h_now - h_demo;
   }
   // f_T_ee(t) = o_T_f(t)^-1 o_T_ee(t): the demonstrated hand in the fixture frame (the fixture does not move).
   auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };

@@ -193,6 +193,10 @@ struct PolicySettings {
   double max_tracking_joint_step = 0.35;  ///< rad between consecutive waypoints: more is a discontinuity
   double cloud_radius = 0.005;            ///< each observed point is a sphere of this radius (paper 4.3)
   int interpolation_steps = 20;           ///< straight-line transitions (no motion planning)
+  /// Check every tracked skill configuration against the observed clouds (the hand may touch the object it is
+  /// about to grasp or has just released); a skill that collides fails its plan, and the next plan is tried.
+  /// Straight-line transitions (methods without motion planning) are not checked: they have no alternative.
+  bool check_skill_collisions = true;
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
   /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
   /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
@@ -367,7 +371,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         sim.segments.push_back(g);
         if (close) {
           if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
-          sim.held = Attachment{robot.tool_pose(sim.q)};
+          sim.held = Attachment{robot.tool_pose(sim.q), std::nullopt};
+          if (const auto c = observation.clouds.find(object); c != observation.clouds.end() && c->second.cols() > 0)
+            sim.held->observed_bottom_z = lowest_height(c->second);
           sim.held_object = object;
         } else {
           if (scene.holds(object)) scene.detach_to_world(object, sim.q);
@@ -513,6 +519,15 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         seg.skill = skill.name;
         seg.object = slot.object;
         double previous_gripper = gripper.front();
+        std::vector<int> hand_links = settings.finger_links;
+        hand_links.push_back(settings.hand_link);
+        auto allow_hand = [&](const std::string& object, bool allowed) {
+          if (!scene.contains(object) || scene.holds(object)) return;  // a held cloud keeps its own allowances
+          for (int l : hand_links) scene.allow_contact(object, l, allowed);
+        };
+        std::vector<std::string> allowed_objects;
+        if (slot.grasp) allowed_objects.push_back(slot.object);
+        for (const auto& o : allowed_objects) allow_hand(o, true);
         for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
           // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
           std::vector<se3::Pose> sub = {targets[t]};
@@ -523,6 +538,15 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           }
           std::vector<Configuration> one;
           if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
+          if (settings.check_skill_collisions) {
+            for (const auto& q : one)
+              if (const auto contact = scene.first_contact(q)) {
+                failure = "skill " + skill.name + " collides with the observed scene at step " + std::to_string(t) +
+                          ": " + contact->describe();
+                break;
+              }
+            if (!failure.empty()) break;
+          }
           sim.q = one.back();
           for (const auto& q : one) seg.path.push_back(q);
           seg.hand_targets.push_back(targets[t]);
@@ -530,6 +554,10 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           if (std::abs(gripper[t] - previous_gripper) > 0.5) {
             gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true);
             previous_gripper = gripper[t];
+            if (gripper[t] >= 0.5) {  // released: the fingers leave it from contact
+              allow_hand(slot.object, true);
+              allowed_objects.push_back(slot.object);
+            }
           }
         }
         // A key-frame skill ends at its contact pose: the gripper event happens there.
@@ -550,6 +578,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             sim.segments.push_back(std::move(retreat));
           }
         }
+        for (const auto& o : allowed_objects) allow_hand(o, false);
         plan.timings.adapt_s += seconds_since(t_track);
         // After a grasp: lift straight up off the support (the object is held now; features relative to the
         // object cannot express a lift), and for a pick without a target, on to the lift height.
