@@ -28,4 +28,5 @@
 #include "nodtamp/io/demonstration.hpp"
 #include "nodtamp/io/mesh.hpp"
 #include "nodtamp/io/safetensors.hpp"
+#include "nodtamp/viz/plan_html.hpp"
 #include "nodtamp/viz/plan_svg.hpp"

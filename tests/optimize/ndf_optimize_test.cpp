@@ -251,3 +251,43 @@ TEST(NdfOptimize, RejectsBadInput) {
 }
 
 }  // namespace
+
+namespace {
+
+// The yaw-only search (UprightConstraint): every result keeps the reference tilt exactly, and a pose that has that
+// tilt is recovered from random yaw starts; a reference that is not a rotation is rejected.
+TEST(NdfOptimize, UprightSearchKeepsTheTiltAndRecoversYawAndPosition) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const Points cloud = test::sample_cup(cup, 2000, 3, 0.0005);
+  const auto shape = field.encode(cloud);
+  const Points X = gripper_queries();
+  const Eigen::Matrix3d reference = (Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitX()) *
+                                     Eigen::AngleAxisd(-0.3, Eigen::Vector3d::UnitY())).toRotationMatrix();
+  Rng rng(5);
+  std::uniform_real_distribution<double> yaw(-3.1, 3.1);
+  int recovered = 0;
+  const int cases = 8;
+  for (int c = 0; c < cases; ++c) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix() * reference;
+    const Pose T_star = se3::make_pose(R, cup.rim_point());
+    const Features z = descriptor::features_at(field, shape, X, T_star);
+    OptimizeSettings settings;
+    settings.seed = static_cast<std::uint64_t>(c);
+    settings.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), reference};
+    const auto r = optimize::optimize(field, shape, X, z, settings);
+    // R_found R_ref^-1 is a rotation about the world z axis: its z column is z.
+    const Eigen::Matrix3d yaw_only = r.world_T_local.linear() * reference.transpose();
+    EXPECT_NEAR(yaw_only(2, 2), 1.0, 1e-9) << "case " << c;
+    recovered += close(r.world_T_local, T_star, 0.002, 2 * kDeg);
+  }
+  EXPECT_GE(recovered, cases - 1);
+  OptimizeSettings bad;
+  bad.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), 2.0 * reference};
+  const Features z = descriptor::features_at(field, shape, X, se3::make_pose(reference, cup.rim_point()));
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, bad), InvalidArgument);
+  bad.upright = optimize::UprightConstraint{Eigen::Vector3d::Zero(), reference};
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, bad), InvalidArgument);
+}
+
+}  // namespace

@@ -108,16 +108,55 @@ TEST_F(PolicyTest, HeldObjectPlacementComposesThroughTheAttachment) {
     const se3::Pose world_T_mug0 = world::upright_pose(0.45, 0.1, 0.0, -0.4);
     const descriptor::Points cloud = descriptor::place_points(world_T_mug0, skill.object_cloud);
     const auto shape = field_->encode(cloud);
-    const policy::Attachment held{world_T_mug0 * skill.object_T_ee.front()};
+    const policy::Attachment held{world_T_mug0 * skill.object_T_ee.front(), std::nullopt};
     const se3::Pose world_T_fixture = skill.world_T_frame_demo;
     const auto adapted = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],
                                              library_->queries.per_skill[k], held, world_T_fixture);
-    // The fixture frame relative to the held mug at the release, then the hand through the grasp it holds.
-    const std::size_t c = policy::contact_index(skill);
-    const se3::Pose expected = world_T_fixture * se3::inverse(skill.object_T_frame[c]) * skill.object_T_ee.front();
-    const auto d = se3::distance(adapted.world_T_ee[c], expected);
+    // The fixture frame relative to the held mug at the last step it is held, then the hand through the grasp.
+    ASSERT_TRUE(policy::releases_at_contact(skill)) << skill.name;
+    const std::size_t a = policy::anchor_index(skill);
+    EXPECT_EQ(a + 1, policy::contact_index(skill));
+    const se3::Pose expected = world_T_fixture * se3::inverse(skill.object_T_frame[a]) * skill.object_T_ee.front();
+    const auto d = se3::distance(adapted.world_T_ee[a], expected);
     EXPECT_LT(d.translation, 0.004) << skill.name;
     EXPECT_LT(d.rotation, 0.07) << skill.name;
+    // After the release the hand repeats the demonstrated motion relative to the fixture:
+    // world_T_ee(a)^-1 world_T_ee(t) = f_T_ee(a)^-1 f_T_ee(t).
+    auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };
+    for (std::size_t t = a + 1; t < skill.size(); ++t) {
+      const auto m = se3::distance(se3::inverse(adapted.world_T_ee[a]) * adapted.world_T_ee[t],
+                                   se3::inverse(frame_T_ee(a)) * frame_T_ee(t));
+      // Exact up to rounding; an angle read back from a rotation near the identity resolves ~sqrt(eps) = 1.5e-8.
+      EXPECT_LT(m.translation, 1e-9) << skill.name << " step " << t;
+      EXPECT_LT(m.rotation, 1e-6) << skill.name << " step " << t;
+    }
+    // The demonstrated retreat moves the hand away (the demonstrations lift or back out by 10 cm).
+    EXPECT_GT((adapted.world_T_ee.back().translation() - adapted.world_T_ee[a].translation()).norm(), 0.03) << skill.name;
+  }
+}
+
+TEST_F(PolicyTest, SupportAlignmentPutsTheBottomAtTheDemonstratedHeight) {
+  // The same placement with the held object's bottom observed 1 cm higher must put the hand 1 cm lower (and
+  // leave x, y and the orientation alone); on the demonstration's own cloud the shift is near zero.
+  for (std::size_t k = 0; k < library_->skills.size(); ++k) {
+    const skills::Skill& skill = library_->skills[k];
+    if (skill.grasps()) continue;
+    const se3::Pose world_T_mug0 = world::upright_pose(0.45, 0.1, 0.0, -0.4);
+    const descriptor::Points cloud = descriptor::place_points(world_T_mug0, skill.object_cloud);
+    const auto shape = field_->encode(cloud);
+    const double bottom = policy::lowest_height(cloud);
+    const se3::Pose grasp = world_T_mug0 * skill.object_T_ee.front();
+    auto adapt = [&](double bottom_z) {
+      return policy::adapt_skill(*field_, shape, skill, library_->trajectories[k], library_->queries.per_skill[k],
+                                 policy::Attachment{grasp, bottom_z}, skill.world_T_frame_demo);
+    };
+    const auto same = adapt(bottom), higher = adapt(bottom + 0.01);
+    EXPECT_LT(std::abs(same.support_shift), 0.003) << skill.name;
+    EXPECT_NEAR(higher.support_shift - same.support_shift, 0.01, 1e-9) << skill.name;
+    const std::size_t a = policy::anchor_index(skill);
+    const Eigen::Vector3d moved = higher.world_T_ee[a].translation() - same.world_T_ee[a].translation();
+    EXPECT_NEAR(moved.z(), -0.01, 1e-6) << skill.name;
+    EXPECT_NEAR(moved.head<2>().norm(), 0.0, 1e-6) << skill.name;
   }
 }
 
