@@ -9,6 +9,7 @@
 #include <string>
 
 #include "nodtamp/descriptor/analytic_field.hpp"
+#include "nodtamp/viz/plan_html.hpp"
 #include "nodtamp/world/run_policy.hpp"
 
 int main(int argc, char** argv) {
@@ -53,10 +54,12 @@ int main(int argc, char** argv) {
     std::printf("\nExecution trace:\n");
     for (const auto& e : trial.trace) std::printf("  step %5d: %s\n", e.step, e.what.c_str());
     std::printf("\nOutcome: %s (%s)\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str());
+    const viz::PlanPicture picture = world::picture_of(task, trial, "Ours");
     const std::string svg_path = out_dir + "/table_clear_hard.svg";
-    std::ofstream svg(svg_path);
-    svg << viz::render_svg(world::picture_of(task, trial, "Ours"));
-    std::printf("Picture: %s\n", svg_path.c_str());
+    const std::string html_path = out_dir + "/table_clear_hard.html";
+    std::ofstream(svg_path) << viz::render_svg(picture);
+    std::ofstream(html_path) << viz::render_html(picture);  // interactive 3D: open it in any browser
+    std::printf("Pictures: %s, %s\n", svg_path.c_str(), html_path.c_str());
     return 0;  // the outcome is printed above; a failed trial is a result, not an error of the example
   } catch (const std::exception& e) {
     std::fprintf(stderr, "table_clear_hard: %s\n", e.what());

@@ -10,6 +10,7 @@
 // Output tensors: points [S, N, 3] F32, queries [S, Q, 3] F32, occupancy [S, Q] U8 (1 = inside),
 // params [S, 8] F64 (bottom_radius, top_radius, height, wall, bottom, handle_radius, handle_thickness,
 // handle_height). Deterministic: the same arguments give the same bytes.
+#include <chrono>
 #include <nodtamp/descriptor/neural/mug_occupancy_data.hpp>
 #include <nodtamp/io/safetensors.hpp>
 
@@ -43,7 +44,16 @@ int main(int argc, char** argv) {
   descriptor::neural::MugOccupancySettings settings;
   settings.cloud_points = n_cloud;
   settings.queries = n_query;
+  const auto t0 = std::chrono::steady_clock::now();
   for (int s = 0; s < shapes; ++s) {
+    // Progress with an estimate of the time left, on stderr, about once a second (and at the end).
+    static double last_report = -1.0;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (s > 0 && (elapsed - last_report >= 1.0 || s + 1 == shapes)) {
+      last_report = elapsed;
+      std::fprintf(stderr, "\rmake_ndf_dataset: shape %d/%d (%.0f%%), %.0f s elapsed, about %.0f s left   ", s, shapes,
+                   100.0 * s / shapes, elapsed, elapsed / s * (shapes - s));
+    }
     const std::uint64_t seed = first_seed + static_cast<std::uint64_t>(s);
     const auto sample = descriptor::neural::make_mug_occupancy_sample(seed, settings);
     for (Eigen::Index i = 0; i < n_cloud; ++i)
@@ -57,6 +67,7 @@ int main(int argc, char** argv) {
                      mug.handle_radius, mug.handle_thickness, mug.handle_height})
       params.push_back(v);
   }
+  std::fprintf(stderr, "\n");
   io::SafetensorsWriter writer;
   const std::int64_t S = shapes, N = n_cloud, Q = n_query;
   writer.add<float>("points", {S, N, 3}, std::span<const float>(points));

@@ -327,7 +327,10 @@ def train(args):
         opt.step()
         sched.step()
         if step % args.log_every == 0 or step == args.steps:
-            print(f"step {step} loss {loss.item():.4f} {time.time() - t1:.0f}s", flush=True)
+            elapsed = time.time() - t1
+            left = elapsed / step * (args.steps - step)
+            print(f"step {step}/{args.steps} ({100.0 * step / args.steps:.0f}%) loss {loss.item():.4f} "
+                  f"{elapsed:.0f}s elapsed, about {left:.0f}s left", flush=True)
     m = metrics(model, (tpts, tqs, tocc))
     print("held-out", json.dumps(m), flush=True)
     save_model(model, args.out, {"source": "tools/train_ndf.py", "latent_dim": args.latent, "steps": args.steps,

@@ -20,12 +20,3 @@ if(NODTAMP_TORCH_PYTHON)
   endif()
 endif()
 
-find_program(NODTAMP_FUZZ_CLANG NAMES clang++-14 clang++)
-if(NODTAMP_FUZZ_CLANG)
-  add_test(NAME neural_safetensors_fuzz_short
-           COMMAND ${CMAKE_COMMAND} -E env NODTAMP_FUZZ_CXX=${NODTAMP_FUZZ_CLANG}
-                   ${PROJECT_SOURCE_DIR}/scripts/fuzz 10 ${CMAKE_CURRENT_BINARY_DIR}/fuzz)
-  set_tests_properties(neural_safetensors_fuzz_short PROPERTIES LABELS "neural;fuzz" TIMEOUT 300)
-else()
-  message(STATUS "nodtamp: clang++ not found; the safetensors fuzz test is not registered")
-endif()

@@ -590,7 +590,14 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     const int s = order[k];
     auto& st = states[s];
     auto& stats = result.starts[s];
-    begin(mid, st);
+    // Out of time already: only the cost on all queries is still needed (features only, no Jacobians).
+    const bool late = timed_out;
+    if (late) {
+      st.cost = fine.evaluate_cost(st.T);
+      st.converged = false;
+    } else {
+      begin(mid, st);
+    }
     stats.refined = true;
     if (!timed_out) {
       for (int it = 0; it < settings.max_iterations; ++it) {
@@ -609,7 +616,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
         if (!more) break;
         if (out_of_time()) { timed_out = true; break; }
       }
-    } else if (use_mid) {
+    } else if (use_mid && !late) {
       st.cost = fine.evaluate_cost(st.T);  // the cost on all queries, features only
     }
     stats.final_cost = st.cost;

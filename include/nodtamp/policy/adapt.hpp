@@ -48,6 +48,10 @@ inline std::size_t anchor_index(const skills::Skill& skill) {
 
 /// The scene-graph entry G[o] for an object held by the hand.
 struct Attachment {
+  Attachment() = default;
+  /// Attachment{grasp} or Attachment{grasp, bottom_z} (a constructor, so that the optional height may be left out).
+  explicit Attachment(const se3::Pose& world_T_ee_grasp_, std::optional<double> observed_bottom_z_ = std::nullopt)
+      : world_T_ee_grasp(world_T_ee_grasp_), observed_bottom_z(observed_bottom_z_) {}
   se3::Pose world_T_ee_grasp = se3::Pose::Identity();  ///< hand pose when the object was grasped
   /// The height (world z) of the bottom of the held object's cloud as observed before the grasp (see
   /// lowest_height); with it, placements of upright objects align the bottom with the demonstration's.
