@@ -197,6 +197,10 @@ struct PolicySettings {
   /// about to grasp or has just released); a skill that collides fails its plan, and the next plan is tried.
   /// Straight-line transitions (methods without motion planning) are not checked: they have no alternative.
   bool check_skill_collisions = true;
+  /// ... except the held object against the fixture it is placed into, at the release step and this many before it:
+  /// a placement ends near the support by design, and with sensor noise the two observed clouds (each point a
+  /// cloud_radius sphere) overlap there although the objects do not (at 5 mm noise every bin placement failed).
+  int release_contact_steps = 3;
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
   /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
   /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
@@ -539,12 +543,19 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           std::vector<Configuration> one;
           if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
           if (settings.check_skill_collisions) {
+            const bool near_release = !slot.grasp && sim.held && releases_at_contact(skill) &&
+                                      t <= contact_index(skill) &&
+                                      t + static_cast<std::size_t>(std::max(settings.release_contact_steps, 0)) >=
+                                          contact_index(skill) &&
+                                      scene.contains(slot.target) && observation.clouds.count(slot.target) > 0;
+            if (near_release) scene.remove(slot.target);
             for (const auto& q : one)
               if (const auto contact = scene.first_contact(q)) {
                 failure = "skill " + skill.name + " collides with the observed scene at step " + std::to_string(t) +
                           ": " + contact->describe();
                 break;
               }
+            if (near_release) scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
             if (!failure.empty()) break;
           }
           sim.q = one.back();
