@@ -532,6 +532,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         std::vector<std::string> allowed_objects;
         if (slot.grasp) allowed_objects.push_back(slot.object);
         for (const auto& o : allowed_objects) allow_hand(o, true);
+        // The step at which a placement lets go (computed once, not per tracked step).
+        const std::optional<std::size_t> release_step =
+            !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
         for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
           // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
           std::vector<se3::Pose> sub = {targets[t]};
@@ -543,10 +546,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           std::vector<Configuration> one;
           if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
           if (settings.check_skill_collisions) {
-            const bool near_release = !slot.grasp && sim.held && releases_at_contact(skill) &&
-                                      t <= contact_index(skill) &&
+            const bool near_release = release_step && sim.held && t <= *release_step &&
                                       t + static_cast<std::size_t>(std::max(settings.release_contact_steps, 0)) >=
-                                          contact_index(skill) &&
+                                          *release_step &&
                                       scene.contains(slot.target) && observation.clouds.count(slot.target) > 0;
             if (near_release) scene.remove(slot.target);
             for (const auto& q : one)
