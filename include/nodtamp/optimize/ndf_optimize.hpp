@@ -45,6 +45,9 @@ using descriptor::Points;
 struct UprightConstraint {
   Eigen::Vector3d world_axis = Eigen::Vector3d::UnitZ();  ///< the world's up direction (unit after normalising)
   Eigen::Matrix3d reference = Eigen::Matrix3d::Identity();  ///< a rotation with the tilt every solution shares
+  /// Translation only (3 DOF): every pose keeps the rotation of its start (the warm start's, or `reference` for
+  /// random starts). For a placement whose orientation the grasp has already fixed.
+  bool fixed_yaw = false;
 };
 
 /// L2: c = 1/(2M) sum_i |f_i - z_i|^2.  L1: c = 1/M sum_i sum_d (sqrt(r_id^2 + eps^2) - eps), a smooth |r|.
@@ -496,10 +499,15 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::normal_distribution<double> normal(0.0, 1.0);
   std::vector<detail_opt::StartState> states;
+  // The allowed rotation direction of a start in its local tangent: R^T a (yaw only), or none (fixed yaw).
+  auto rotation_axis_local = [&](const se3::Pose& T) -> Eigen::Vector3d {
+    if (settings.upright->fixed_yaw) return Eigen::Vector3d::Zero();
+    return T.linear().transpose() * *up_axis;
+  };
   if (warm_start) {
     states.push_back({});
     states.back().T = *warm_start;
-    if (up_axis) states.back().yaw_axis_local = warm_start->linear().transpose() * *up_axis;
+    if (up_axis) states.back().yaw_axis_local = rotation_axis_local(*warm_start);
     result.starts.push_back({});
     result.starts.back().initial_pose = *warm_start;
     result.starts.back().warm = true;
@@ -510,8 +518,10 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
   }
   auto random_start = [&] {
     const Eigen::Matrix3d R =
-        up_axis ? Eigen::Matrix3d(Eigen::AngleAxisd(2.0 * std::numbers::pi * unit(rng), *up_axis).toRotationMatrix() *
-                                  settings.upright->reference)
+        up_axis ? (settings.upright->fixed_yaw
+                       ? settings.upright->reference
+                       : Eigen::Matrix3d(Eigen::AngleAxisd(2.0 * std::numbers::pi * unit(rng), *up_axis).toRotationMatrix() *
+                                         settings.upright->reference))
                 : so3::random_rotation(rng);
     Eigen::Vector3d t;
     if (center_local) {
@@ -537,7 +547,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     }
     states.push_back({});
     states.back().T = T;
-    if (up_axis) states.back().yaw_axis_local = T.linear().transpose() * *up_axis;
+    if (up_axis) states.back().yaw_axis_local = rotation_axis_local(T);
     result.starts.push_back({});
     result.starts.back().initial_pose = T;
   }

@@ -53,6 +53,10 @@ struct Attachment {
   explicit Attachment(const se3::Pose& world_T_ee_grasp_, std::optional<double> observed_bottom_z_ = std::nullopt)
       : world_T_ee_grasp(world_T_ee_grasp_), observed_bottom_z(observed_bottom_z_) {}
   se3::Pose world_T_ee_grasp = se3::Pose::Identity();  ///< hand pose when the object was grasped
+  /// The grasp as adapted is world_T_ee_grasp * grasp_roll^-1: a parallel-jaw hand holds the same way turned half a
+  /// turn about its approach axis, and the policy may execute the turned twin (see PolicySettings::use_hand_symmetry).
+  /// Demonstrated hand poses relative to a fixture are then turned the same way.
+  se3::Pose grasp_roll = se3::Pose::Identity();
   /// The height (world z) of the bottom of the held object's cloud as observed before the grasp (see
   /// lowest_height); with it, placements of upright objects align the bottom with the demonstration's.
   std::optional<double> observed_bottom_z;
@@ -102,6 +106,20 @@ struct AdaptSettings {
   /// aligns shapes as wholes; a taller mug then ends lower (its centroid sits higher), which a tight cabinet does
   /// not forgive. Gravity makes the bottom what a placement is about.
   bool align_support = true;
+  /// Placements of held objects: the release step starts from where the demonstrated hand pose relative to the
+  /// fixture puts the object (T_z = world_T_ee_grasp * f_T_ee_demo^-1, i.e. the grasp is assumed to be the
+  /// demonstrated one) and is refined locally from there (`placement_step`), instead of a cold search. A held
+  /// object's yaw about the vertical is where descriptor matching is weakest (a body of revolution whose only
+  /// asymmetry, the handle, sits where the fixture's query points are sparse); cold starts found lower-cost wrong
+  /// yaws on 9 of 10 cabinet insertions, swinging the hand into the cabinet, and a local refinement still drifted
+  /// 0.4-0.6 rad. The grasp already fixed the yaw: with upright_objects, placements search translation only.
+  bool placement_from_demonstrated_hand = true;
+  optimize::OptimizeSettings placement_step = [] {
+    optimize::OptimizeSettings s;
+    s.num_starts_with_warm = 0;  // local refinement of the hand-anchored guess only
+    s.max_iterations = 40;
+    return s;
+  }();
   /// A warm-started step whose optimum lies farther than this from the demonstrated motion is replaced by it.
   double max_step_deviation = 0.01;           ///< m
   double max_step_rotation_deviation = 0.15;  ///< rad
@@ -149,21 +167,31 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   const bool release = attachment.has_value() && releases_at_contact(skill);
   const std::size_t anchor = std::min(release ? anchor_index(skill) : contact_index(skill), n - 1);
   const std::size_t last_optimized = release ? anchor : n - 1;
+  // f_T_ee(t) = o_T_f(t)^-1 o_T_ee(t): the demonstrated hand in the fixture frame (the fixture does not move).
+  auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };
+  const bool hand_anchored = release && settings.placement_from_demonstrated_hand;
   auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
-    optimize::OptimizeSettings s = from ? settings.next_steps : settings.first_step;
+    optimize::OptimizeSettings s = from ? settings.next_steps : (hand_anchored ? settings.placement_step : settings.first_step);
     s.seed = settings.seed * 7919 + t;
     if (settings.upright_objects) {
       s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), (skill.world_T_object_demo * skill.object_T_frame[t]).linear()};
       // Starts about the cloud's centre rather than the field's centre hint: the hint derives translations from
       // random rotations, and on mug 4 (narrow, tall, reverse taper) it sent every rim-grasp start 46 mm low.
       s.use_center_hint = false;
+      // A hand-anchored placement keeps the rotation its start gives it: the grasp fixed the object's yaw in the
+      // hand, and the demonstration fixes the hand's yaw relative to the fixture; the field moves it only.
+      s.upright->fixed_yaw = hand_anchored;
     }
     // Warm start: the previous solution moved by the demonstrated motion between the two steps.
     std::optional<se3::Pose> prediction;
     if (from) prediction = T_z[*from] * se3::inverse(skill.object_T_frame[*from]) * skill.object_T_frame[t];
+    // world_T_f T_z^-1 world_T_ee_grasp = world_T_f f_T_ee_demo  <=>  T_z = world_T_ee_grasp f_T_ee_demo^-1
+    const bool anchored_start = !from && hand_anchored;
+    if (anchored_start)
+      prediction = attachment->world_T_ee_grasp * se3::inverse(attachment->grasp_roll) * se3::inverse(frame_T_ee(t));
     const auto r = optimize::optimize(field, object_shape, frame_queries, z[t], s, prediction);
     T_z[t] = r.world_T_local;
-    if (prediction) {
+    if (prediction && !anchored_start) {
       // Where the features are weak (far from the object) a step can jump to another basin; the demonstrated
       // motion is the better guess there.
       const auto d = se3::distance(*prediction, r.world_T_local);
@@ -179,7 +207,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     out.query_evaluations += r.query_evaluations;
   };
   run(anchor, std::nullopt);
-  if (!settings.upright_objects && settings.upright_prior_rad > 0.0) {
+  if (!hand_anchored && !settings.upright_objects && settings.upright_prior_rad > 0.0) {
     const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
     const double demo_angle =
         std::acos(std::clamp((skill.world_T_object_demo * skill.object_T_frame[anchor]).linear().col(2).dot(up), -1.0, 1.0));
@@ -231,16 +259,17 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     for (auto& T : T_z) T = T * shift;
     out.support_shift = h_now - h_demo;
   }
-  // f_T_ee(t) = o_T_f(t)^-1 o_T_ee(t): the demonstrated hand in the fixture frame (the fixture does not move).
-  auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };
   for (std::size_t t = 0; t < n; ++t) {
     se3::Pose world_T_ee;
     if (!attachment) {
       // f = ee: T_z is the hand target. f = some other frame of a free object: keep the demonstrated ee offset.
       world_T_ee = skill.grasps() ? T_z[t] : T_z[t] * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t];
     } else if (t > last_optimized) {
-      // world_T_ee(t) = world_T_ee(r) f_T_ee(r)^-1 f_T_ee(t), r the last held step: the demonstrated retreat.
-      world_T_ee = out.world_T_ee[last_optimized] * se3::inverse(frame_T_ee(last_optimized)) * frame_T_ee(t);
+      // world_T_ee(t) = world_T_ee(r) R^-1 f_T_ee(r)^-1 f_T_ee(t) R, r the last held step, R the grasp roll: the
+      // demonstrated retreat.
+      const se3::Pose& R = attachment->grasp_roll;
+      world_T_ee = out.world_T_ee[last_optimized] * se3::inverse(R) * se3::inverse(frame_T_ee(last_optimized)) *
+                   frame_T_ee(t) * R;
     } else {
       world_T_ee = *world_T_frame * se3::inverse(T_z[t]) * attachment->world_T_ee_grasp;
     }

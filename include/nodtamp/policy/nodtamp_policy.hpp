@@ -20,6 +20,8 @@
 
 #include <chrono>
 #include <map>
+#include <numbers>
+#include <span>
 #include <optional>
 #include <random>
 #include <string>
@@ -159,6 +161,7 @@ struct PlanSegment {
   Kind kind = Kind::kMotion;
   std::vector<Configuration> path;     ///< joint waypoints (motion, interpolation, skill)
   std::vector<se3::Pose> hand_targets; ///< the tracked hand poses (skill, interpolation)
+  double opening = 0.0;                ///< m: the finger gap a release opens to (kOpenGripper)
   std::string skill, object;           ///< what it belongs to
 };
 
@@ -192,6 +195,14 @@ struct PolicySettings {
   }();
   double max_tracking_joint_step = 0.35;  ///< rad between consecutive waypoints: more is a discontinuity
   double cloud_radius = 0.005;            ///< each observed point is a sphere of this radius (paper 4.3)
+  /// The planning scene. Held clouds are covered by one sphere per 5 mm voxel (the scene's default is 1 cm): each
+  /// cover sphere adds up to half a voxel diagonal to the 5 mm point radius, and a mug passing a cabinet's opening
+  /// with 15 mm to spare collided in the model at 1 cm.
+  collision::SceneSettings scene = [] {
+    collision::SceneSettings s;
+    s.attached_voxel_size = 0.005;
+    return s;
+  }();
   int interpolation_steps = 20;           ///< straight-line transitions (no motion planning)
   /// Check every tracked skill configuration against the observed clouds (the hand may touch the object it is
   /// about to grasp or has just released); a skill that collides fails its plan, and the next plan is tried.
@@ -201,6 +212,15 @@ struct PolicySettings {
   /// a placement ends near the support by design, and with sensor noise the two observed clouds (each point a
   /// cloud_radius sphere) overlap there although the objects do not (at 5 mm noise every bin placement failed).
   int release_contact_steps = 3;
+  /// m: the gap the fingers open to when letting go of an object (PlanSegment::opening of a release). Less than the
+  /// hand's full 8 cm: in the cabinet the fingers open beside the handle, within the opening's width, where a full
+  /// opening swept them into the cabinet's side walls or the mug's body. The planning model uses this gap after a
+  /// release (robots with set_finger_opening).
+  double release_opening = 0.04;
+  /// A parallel-jaw hand grasps the same way turned half a turn about its approach axis: when no goal configuration
+  /// of a grasp skill's first pose lets IK follow the whole skill, the turned twin is tried (handle grasps far out
+  /// on the table ran into the Panda's wrist limits one way and not the other). Methods with motion planning only.
+  bool use_hand_symmetry = true;
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
   /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
   /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
@@ -239,6 +259,7 @@ struct Simulation {
   std::optional<Attachment> held;  // the hand holds `held_object` since world_T_ee_grasp
   std::string held_object;
   std::string just_released;  // the object let go by the last skill (the hand may start in contact with it)
+  se3::Pose grasp_roll = se3::Pose::Identity();  // the half turn of the grasp being executed (Attachment::grasp_roll)
   std::vector<PlanSegment<Configuration>> segments;
 };
 
@@ -333,10 +354,10 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                          std::to_string(cost));
 
       // ---- simulate the plan: adapt, plan motions, track; fail fast with a reason.
-      collision::Scene<R> scene(robot);
+      collision::Scene<R> scene(robot, settings.scene);
       for (const auto& [name, cloud] : observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
       for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
-      detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", {}};
+      detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", se3::Pose::Identity(), {}};
       std::string failure;
 
       auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
@@ -361,6 +382,24 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         return true;
       };
 
+      // Whether IK can follow `targets` (with the straight sub-steps of step 3) from q, collisions aside.
+      auto can_track = [&](Configuration q, const std::vector<se3::Pose>& targets) -> bool {
+        for (std::size_t t = 1; t < targets.size(); ++t) {
+          const auto d = se3::distance(targets[t - 1], targets[t]);
+          const int n = static_cast<int>(std::ceil(std::max(d.translation / 0.01, d.rotation / 0.1)));
+          const std::vector<se3::Pose> sub =
+              n > 1 ? detail_policy::straight_line(targets[t - 1], targets[t], n) : std::vector<se3::Pose>{targets[t]};
+          for (std::size_t j = 0; j < sub.size(); ++j) {
+            auto ik = settings.tracking_ik;
+            ik.seed = settings.seed + j;
+            const auto r = robot::solve_ik(robot, sub[j], ik, q);
+            if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) return false;
+            q = r.q;
+          }
+        }
+        return true;
+      };
+
       // A gripper event at the current configuration: the segment so far ends, the fingers move, and the scene
       // graph follows (a grasp attaches the object's cloud to the hand, a release puts it back in the world).
       auto gripper_event = [&](Segment& seg, bool close, const std::string& skill_name, const std::string& object,
@@ -370,17 +409,20 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         seg.hand_targets.clear();
         Segment g;
         g.kind = close ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
+        if (!close) g.opening = settings.release_opening;
         g.skill = skill_name;
         g.object = object;
         sim.segments.push_back(g);
         if (close) {
           if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
           sim.held = Attachment{robot.tool_pose(sim.q), std::nullopt};
+          sim.held->grasp_roll = sim.grasp_roll;
           if (const auto c = observation.clouds.find(object); c != observation.clouds.end() && c->second.cols() > 0)
             sim.held->observed_bottom_z = lowest_height(c->second);
           sim.held_object = object;
         } else {
           if (scene.holds(object)) scene.detach_to_world(object, sim.q);
+          if constexpr (requires { scene.set_finger_opening(0.0); }) scene.set_finger_opening(settings.release_opening);
           sim.held.reset();
           if (mark_release) {
             sim.held_object.clear();
@@ -416,7 +458,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             for (std::size_t t = 0; t < skill.size(); ++t) targets.push_back(est.world_T_local * skill.object_T_ee[t]);
           } else {
             for (std::size_t t = 0; t < skill.size(); ++t)
-              targets.push_back(*world_T_frame * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]);
+              targets.push_back(*world_T_frame * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t] *
+                                sim.held->grasp_roll);
           }
           gripper = skill.gripper;
         } else {
@@ -466,7 +509,39 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             scene.allow_contact(released, settings.hand_link);
             for (int l : settings.finger_links) scene.allow_contact(released, l);
           }
-          auto r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
+          // Goal configurations from which the whole skill can be tracked come first: an IK solution of the skill's
+          // first pose near a joint limit reaches that pose but cannot follow the skill (3 of 10 cabinet insertions
+          // failed tracking so). Without a valid goal, plan_to_pose says why.
+          motion::PlanResult<Configuration> r;
+          auto samples = motion::sample_goal_configurations(scene.robot(), scene, targets.front(), sim.q, goals);
+          std::vector<Configuration> trackable, untrackable;
+          for (const auto& g : samples.goals) (can_track(g, targets) ? trackable : untrackable).push_back(g);
+          if (slot.grasp) sim.grasp_roll = se3::Pose::Identity();
+          if (trackable.empty() && slot.grasp && settings.use_hand_symmetry && scene.valid(sim.q)) {
+            const se3::Pose half_turn = se3::make_pose(
+                Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
+            std::vector<se3::Pose> turned;
+            for (const auto& T : targets) turned.push_back(T * half_turn);
+            const auto turned_samples =
+                motion::sample_goal_configurations(scene.robot(), scene, turned.front(), sim.q, goals);
+            std::vector<Configuration> turned_trackable;
+            for (const auto& g : turned_samples.goals)
+              if (can_track(g, turned)) turned_trackable.push_back(g);
+            if (!turned_trackable.empty()) {
+              plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (IK cannot "
+                                 "follow the skill the other way)");
+              targets = std::move(turned);
+              trackable = std::move(turned_trackable);
+              samples = turned_samples;
+              sim.grasp_roll = half_turn;
+            }
+          }
+          if (samples.goals.empty() || !scene.valid(sim.q)) {
+            r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
+          } else {
+            r = motion::rrt_connect(scene.robot(), scene, sim.q,
+                                    std::span<const Configuration>(trackable.empty() ? untrackable : trackable), rrt);
+          }
           if (!released.empty() && scene.contains(released)) {
             scene.allow_contact(released, settings.hand_link, false);
             for (int l : settings.finger_links) scene.allow_contact(released, l, false);

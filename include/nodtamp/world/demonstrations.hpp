@@ -161,6 +161,8 @@ struct ScriptedDemo {
 /// The rim demonstration lets go of the mug this far above the bin's floor: a small drop, and a margin for the
 /// height error of an adapted placement (a mug held by its rim ends lower in the hand the taller it is).
 inline constexpr double kBinReleaseHeight = 0.02;
+/// m: the cabinet demonstration carries and releases the mug this far above the shelf.
+inline constexpr double kCabinetReleaseHeight = 0.018;
 
 inline ScriptedDemo script_demonstration(DemoKind kind, const Scene& scene, double rate_hz = 20.0) {
   Executor ex(scene.world, robot::PandaArm(), scene.start);
@@ -201,10 +203,11 @@ inline ScriptedDemo script_demonstration(DemoKind kind, const Scene& scene, doub
       const se3::Pose mug_T_tool = ex.world().body("mug").world_T_body.inverse() * ex.tool_pose();
       const double shelf = cab.interior.lo.z();
       const double r = std::max(m.bottom_radius, m.top_radius);
-      const double depth = cab.interior.hi.x();
-      // mug frame x = -cabinet x: the handle points out of the opening, the body goes in first
-      const se3::Pose inside_mug = cab.world_T_body * upright_pose(0.5 * depth, 0.0, shelf + 0.008, std::numbers::pi);
-      const se3::Pose front_mug = cab.world_T_body * upright_pose(-(r + 0.05), 0.0, shelf + 0.008, std::numbers::pi);
+      // mug frame x = -cabinet x: the handle points out of the opening, the body goes in first. The mug ends with
+      // its front 15 mm behind the opening (the hand stays outside) and is carried kCabinetReleaseHeight above the
+      // shelf, halfway between shelf and top when the cabinet is cabinet_for_mug's.
+      const se3::Pose inside_mug = cab.world_T_body * upright_pose(r + 0.015, 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi);
+      const se3::Pose front_mug = cab.world_T_body * upright_pose(-(r + 0.05), 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi);
       const se3::Pose insert = inside_mug * mug_T_tool;
       const se3::Pose front = front_mug * mug_T_tool;
       const se3::Pose lift = translated(grasp, {0, 0, 0.10});

@@ -186,20 +186,24 @@ class Executor {
     return true;
   }
 
-  /// Opens the fingers fully. A held body is released first and settles onto the support below it.
-  bool open_gripper() {
+  /// Opens the fingers to a gap of `width` (fully by default); they never close while opening. A held body is
+  /// released first and settles onto the support below it.
+  bool open_gripper(double width = robot::PandaArm::kMaxFingerOpening) {
     if (!ok()) return false;
+    if (!std::isfinite(width) || width <= 0.0 || width > robot::PandaArm::kMaxFingerOpening)
+      detail::fail("open_gripper: width must be in (0, " + std::to_string(robot::PandaArm::kMaxFingerOpening) +
+                   "] m, got " + std::to_string(width));
     ++steps_;
     if (held_ >= 0) {
       const int released = held_;
       held_ = -1;
       event(settle(released));
     }
-    const double target = robot::PandaArm::kMaxFingerOpening;
+    const double target = std::max(width, opening_);
     const int n = std::max(1, static_cast<int>(std::ceil((target - opening_) / (2.0 * settings_.max_check_displacement))));
     const double from = opening_;
     for (int k = 1; k <= n; ++k) {
-      const double o = k == n ? target : from + (target - from) * k / n;  // exactly the maximum at the end
+      const double o = k == n ? target : from + (target - from) * k / n;  // exactly the target at the end
       if (auto hit = first_collision(q_, o)) return fail(ExecutionStatus::kCollision, "opening the fingers: " + *hit);
       opening_ = o;
     }

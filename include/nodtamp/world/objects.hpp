@@ -231,8 +231,12 @@ struct CabinetParameters {
 /// A mug held by its handle fits through the opening with side_clearance on each side and (when carried
 /// `lift` above the shelf) top_clearance - lift above the rim; a hand above the rim (rim grasp) cannot.
 /// The interior depth is 2 r_max + 2 depth_clearance: a mug centred in it has depth_clearance front and back.
-inline CabinetParameters cabinet_for_mug(const MugParameters& m, double side_clearance = 0.015, double top_clearance = 0.02,
-                                         double depth_clearance = 0.01) {
+/// Only the opening is tight: the depth leaves room for a placement learned on another mug (the fixture frame is
+/// at the opening, so a smaller mug placed where the demonstration's was ends deeper). The clearances leave the
+/// planning model (each observed point a 5 mm sphere, held clouds covered by voxel spheres) room to pass the mug
+/// through the opening; a hand above the rim still cannot (its palm is 20 cm wide and 10 cm tall).
+inline CabinetParameters cabinet_for_mug(const MugParameters& m, double side_clearance = 0.02, double top_clearance = 0.04,
+                                         double depth_clearance = 0.03) {
   validate(m);
   if (!(side_clearance > 0.0) || !(top_clearance > 0.0) || !(depth_clearance > 0.0))
     detail::fail("cabinet_for_mug: clearances must be > 0");

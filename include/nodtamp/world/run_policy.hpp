@@ -98,7 +98,9 @@ bool execute_plan(Executor& executor, const policy::PolicyPlan<Configuration>& p
     bool ok = true;
     switch (segment.kind) {
       case Kind::kCloseGripper: ok = executor.close_gripper(); break;
-      case Kind::kOpenGripper: ok = executor.open_gripper(); break;
+      case Kind::kOpenGripper:
+        ok = executor.open_gripper(segment.opening > 0.0 ? segment.opening : robot::PandaArm::kMaxFingerOpening);
+        break;
       default: ok = executor.follow_joint_path(segment.path); break;
     }
     if (!ok) return false;
