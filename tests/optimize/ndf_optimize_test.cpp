@@ -290,4 +290,35 @@ TEST(NdfOptimize, UprightSearchKeepsTheTiltAndRecoversYawAndPosition) {
   EXPECT_THROW(optimize::optimize(field, shape, X, z, bad), InvalidArgument);
 }
 
+TEST(NdfOptimize, FixedYawSearchMovesOnlyTheTranslation) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const Points cloud = test::sample_cup(cup, 2000, 3, 0.0005);
+  const auto shape = field.encode(cloud);
+  const Points X = gripper_queries();
+  Rng rng(11);
+  std::uniform_real_distribution<double> yaw(-3.1, 3.1), offset(-0.012, 0.012);
+  int recovered = 0;
+  const int cases = 6;
+  for (int c = 0; c < cases; ++c) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Pose T_star = se3::make_pose(R, cup.rim_point());
+    const Features z = descriptor::features_at(field, shape, X, T_star);
+    // The start has the right rotation and a translation a centimetre off; a rotated start must keep its rotation.
+    const Pose start = se3::make_pose(R, cup.rim_point() + Eigen::Vector3d(offset(rng), offset(rng), offset(rng)));
+    OptimizeSettings settings;
+    settings.seed = static_cast<std::uint64_t>(c);
+    settings.num_starts_with_warm = 0;
+    settings.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), R, true};
+    const auto r = optimize::optimize(field, shape, X, z, settings, start);
+    EXPECT_LT((r.world_T_local.linear() - R).norm(), 1e-9) << "case " << c;
+    recovered += (r.world_T_local.translation() - T_star.translation()).norm() < 0.002;
+    const Pose turned = se3::make_pose(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R,
+                                       start.translation());
+    const auto kept = optimize::optimize(field, shape, X, z, settings, turned);
+    EXPECT_LT((kept.world_T_local.linear() - turned.linear()).norm(), 1e-9) << "case " << c;
+  }
+  EXPECT_GE(recovered, cases - 1);
+}
+
 }  // namespace

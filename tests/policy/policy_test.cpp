@@ -1,6 +1,8 @@
 // Algorithm 1 (adaptation) and the task layer, on the reference world's mugs with the analytic field.
 #include <gtest/gtest.h>
 
+#include <numbers>
+
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/policy/nodtamp_policy.hpp"
 #include "nodtamp/world/run_policy.hpp"
@@ -132,6 +134,40 @@ TEST_F(PolicyTest, HeldObjectPlacementComposesThroughTheAttachment) {
     }
     // The demonstrated retreat moves the hand away (the demonstrations lift or back out by 10 cm).
     EXPECT_GT((adapted.world_T_ee.back().translation() - adapted.world_T_ee[a].translation()).norm(), 0.03) << skill.name;
+  }
+}
+
+TEST_F(PolicyTest, HandAnchoredPlacementKeepsTheDemonstratedHandRotationAndHonoursTheGraspRoll) {
+  // A hand-anchored placement searches translation only from T_z = G f_T_ee(a)^-1, so the release hand's rotation
+  // is exactly the demonstrated one relative to the fixture: R(world_T_ee(a)) = R(world_T_f f_T_ee(a)). With the
+  // grasp executed half a turn about the approach axis (G' = G roll), every hand target turns the same way:
+  // world_T_ee'(t) = world_T_ee(t) roll.
+  const se3::Pose roll = se3::make_pose(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                                        Eigen::Vector3d::Zero());
+  for (std::size_t k = 0; k < library_->skills.size(); ++k) {
+    const skills::Skill& skill = library_->skills[k];
+    if (skill.grasps()) continue;
+    const se3::Pose world_T_mug = world::upright_pose(0.5, -0.1, 0.0, 1.1);
+    const descriptor::Points cloud = descriptor::place_points(world_T_mug, skill.object_cloud);
+    const auto shape = field_->encode(cloud);
+    const se3::Pose grasp = world_T_mug * skill.object_T_ee.front();
+    const se3::Pose world_T_fixture = skill.world_T_frame_demo;
+    const auto plain = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],
+                                           library_->queries.per_skill[k], policy::Attachment{grasp}, world_T_fixture);
+    const std::size_t a = policy::anchor_index(skill);
+    const se3::Pose demonstrated = world_T_fixture * se3::inverse(skill.object_T_frame[a]) * skill.object_T_ee[a];
+    EXPECT_LT((plain.world_T_ee[a].linear() - demonstrated.linear()).norm(), 1e-9) << skill.name;
+    EXPECT_LT((plain.world_T_ee[a].translation() - demonstrated.translation()).norm(), 0.01) << skill.name;
+    policy::Attachment turned{grasp * roll};
+    turned.grasp_roll = roll;
+    const auto rolled = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],
+                                            library_->queries.per_skill[k], turned, world_T_fixture);
+    ASSERT_EQ(rolled.world_T_ee.size(), plain.world_T_ee.size());
+    for (std::size_t t = 0; t < skill.size(); ++t) {
+      const auto d = se3::distance(rolled.world_T_ee[t], plain.world_T_ee[t] * roll);
+      EXPECT_LT(d.translation, 1e-6) << skill.name << " step " << t;
+      EXPECT_LT(d.rotation, 1e-6) << skill.name << " step " << t;
+    }
   }
 }
 

@@ -21,10 +21,10 @@ TEST(PictureOf, ArmKeyFramesAtTheStartAndAtEveryGripperEvent) {
   lift_q[1] -= 0.1;
   trial.clouds = world::observe(task.scene.world, world::ObservationSettings{});
   trial.plan.success = true;
-  trial.plan.segments.push_back({Segment::Kind::kMotion, {task.scene.start, grasp_q}, {}, "grasp", "mug"});
-  trial.plan.segments.push_back({Segment::Kind::kCloseGripper, {}, {}, "grasp", "mug"});
-  trial.plan.segments.push_back({Segment::Kind::kInterpolation, {grasp_q, lift_q}, {}, "lift", "mug"});
-  trial.plan.segments.push_back({Segment::Kind::kOpenGripper, {}, {}, "place", "mug"});
+  trial.plan.segments.push_back({Segment::Kind::kMotion, {task.scene.start, grasp_q}, {}, "grasp", "mug", 0.0});
+  trial.plan.segments.push_back({Segment::Kind::kCloseGripper, {}, {}, "grasp", "mug", 0.0});
+  trial.plan.segments.push_back({Segment::Kind::kInterpolation, {grasp_q, lift_q}, {}, "lift", "mug", 0.0});
+  trial.plan.segments.push_back({Segment::Kind::kOpenGripper, {}, {}, "place", "mug", 0.0});
   trial.success = true;
   trial.reason = "all goals hold";
   const viz::PlanPicture pic = world::picture_of(task, trial, "test");

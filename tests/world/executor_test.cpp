@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <limits>
 
 #include "nodtamp/world/demonstrations.hpp"
 #include "nodtamp/world/executor.hpp"
@@ -37,6 +38,28 @@ TEST(FingerModel, RimGraspHoldsAndTheMugMovesWithTheHand) {
   ASSERT_TRUE(ex.move_to_pose(translated(tool, {0, 0, 0.1}))) << ex.failure_message();
   EXPECT_NEAR((ex.world().body("mug").world_T_body.translation() - before).z(), 0.1, 2e-3);
   EXPECT_EQ(ex.world().body("mug").resting, RestingState::kHeld);
+}
+
+TEST(FingerModel, ReleaseOpensToTheAskedWidthAndTheMugSettles) {
+  Executor ex = rim_scene_executor();
+  const Body& mug = ex.world().body("mug");
+  const se3::Pose tool = mug.world_T_body * rim_grasp_mug_T_tool(*mug.mug);
+  ASSERT_TRUE(grasp_at(ex, tool)) << ex.failure_message();
+  ASSERT_TRUE(ex.move_to_pose(translated(tool, {0, 0, 0.03}))) << ex.failure_message();
+  EXPECT_THROW(ex.open_gripper(0.09), InvalidArgument);  // wider than the hand opens
+  EXPECT_THROW(ex.open_gripper(std::numeric_limits<double>::quiet_NaN()), InvalidArgument);
+  ASSERT_TRUE(ex.held_object().has_value());  // a refused command changes nothing
+  // Let go 3 cm above the table with a 4 cm gap: the fingers part, then the mug drops onto the table.
+  ASSERT_TRUE(ex.open_gripper(0.04)) << ex.failure_message();
+  EXPECT_NEAR(ex.finger_opening(), 0.04, 1e-12);
+  EXPECT_FALSE(ex.held_object().has_value());
+  EXPECT_EQ(ex.world().body("mug").support, "table");
+  EXPECT_NEAR(ex.world().body("mug").world_T_body.translation().z(), 0.0, 1e-6);
+  // Opening further widens the gap; asking for less than the current gap leaves it as it is.
+  ASSERT_TRUE(ex.open_gripper(0.03)) << ex.failure_message();
+  EXPECT_NEAR(ex.finger_opening(), 0.04, 1e-12);
+  ASSERT_TRUE(ex.open_gripper()) << ex.failure_message();
+  EXPECT_NEAR(ex.finger_opening(), robot::PandaArm::kMaxFingerOpening, 1e-12);
 }
 
 TEST(FingerModel, ClosingOnAirIsAMiss) {

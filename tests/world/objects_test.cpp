@@ -89,8 +89,9 @@ TEST(Boxes, BinAndCabinetInteriorsAreFree) {
   // a mug standing on the shelf, centred, fits with the clearance all round
   const MugParameters m = reference_mug(0);
   const CabinetParameters cp = cabinet_for_mug(m);
-  EXPECT_NEAR(cp.opening_height - m.height, 0.02, 1e-12);
-  EXPECT_NEAR(0.5 * cp.opening_width - std::max(m.top_radius, m.bottom_radius), 0.015, 1e-12);
+  EXPECT_NEAR(cp.opening_height - m.height, 0.04, 1e-12);
+  EXPECT_NEAR(0.5 * cp.opening_width - std::max(m.top_radius, m.bottom_radius), 0.02, 1e-12);
+  EXPECT_NEAR(0.5 * cp.depth - std::max(m.top_radius, m.bottom_radius), 0.03, 1e-12);
 }
 
 TEST(RayCaster, AgreesWithBruteForce) {

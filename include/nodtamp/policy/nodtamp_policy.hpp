@@ -161,8 +161,8 @@ struct PlanSegment {
   Kind kind = Kind::kMotion;
   std::vector<Configuration> path;     ///< joint waypoints (motion, interpolation, skill)
   std::vector<se3::Pose> hand_targets; ///< the tracked hand poses (skill, interpolation)
-  double opening = 0.0;                ///< m: the finger gap a release opens to (kOpenGripper)
   std::string skill, object;           ///< what it belongs to
+  double opening = 0.0;                ///< m: the finger gap a release opens to (kOpenGripper; 0: fully)
 };
 
 inline const char* segment_kind_name(int kind) {

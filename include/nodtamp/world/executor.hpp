@@ -186,19 +186,18 @@ class Executor {
     return true;
   }
 
-  /// Opens the fingers to a gap of `width` (fully by default); they never close while opening. A held body is
-  /// released first and settles onto the support below it.
+  /// Opens the fingers to a gap of `width` (fully by default); they never close while opening. A held body is let
+  /// go where it is, and settles onto the support below it once the fingers have parted.
   bool open_gripper(double width = robot::PandaArm::kMaxFingerOpening) {
     if (!ok()) return false;
     if (!std::isfinite(width) || width <= 0.0 || width > robot::PandaArm::kMaxFingerOpening)
       detail::fail("open_gripper: width must be in (0, " + std::to_string(robot::PandaArm::kMaxFingerOpening) +
                    "] m, got " + std::to_string(width));
     ++steps_;
-    if (held_ >= 0) {
-      const int released = held_;
-      held_ = -1;
-      event(settle(released));
-    }
+    // The fingers part first, with the body still where the hand held it; then it settles. Settling first let a
+    // tapered mug dropping a few millimetres close its wall onto the outer finger before the fingers could part.
+    const int released = held_;
+    held_ = -1;
     const double target = std::max(width, opening_);
     const int n = std::max(1, static_cast<int>(std::ceil((target - opening_) / (2.0 * settings_.max_check_displacement))));
     const double from = opening_;
@@ -208,6 +207,10 @@ class Executor {
       opening_ = o;
     }
     arm_.set_finger_opening(opening_);
+    if (released >= 0) {
+      event(settle(released));
+      if (auto hit = first_collision(q_, opening_)) return fail(ExecutionStatus::kCollision, "after the release: " + *hit);
+    }
     event("gripper opened");
     return true;
   }
