@@ -14,7 +14,7 @@
 
 int main(int argc, char** argv) {
   using namespace nodtamp;
-  std::uint64_t seed = 3;
+  std::uint64_t seed = 0;
   std::string out_dir = ".";
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::stoull(argv[++i]);

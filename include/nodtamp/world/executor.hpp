@@ -167,7 +167,8 @@ class Executor {
   /// Closes the fingers: each finger moves towards the other until its inner face touches something (exact
   /// triangle clipping against the swept finger box). The grasp holds when both fingers touch the same movable
   /// body, both contacts lie on the distal pads, and the grasp centre is within max_grasp_offset of the TCP;
-  /// the body then moves with the hand. Anything else is a missed grasp and ends the trial.
+  /// the body is then centred between the fingers (they are coupled) and moves with the hand. Anything else is a
+  /// missed grasp and ends the trial.
   bool close_gripper() {
     if (!ok()) return false;
     ++steps_;
@@ -176,6 +177,11 @@ class Executor {
     if (!g.held) return fail(ExecutionStatus::kMissedGrasp, g.message);
     held_ = world_.index_of(g.object);
     Body& b = world_.bodies[static_cast<std::size_t>(held_)];
+    // The Panda's fingers are coupled: closing off-centre (up to max_grasp_offset) slides the object until it sits
+    // between them symmetrically. Left where it was, the symmetric finger model would stand inside it by the offset
+    // once it is let go (every "opening the fingers" collision after an off-centre grasp).
+    b.world_T_body.translation() -= g.offset * arm_.hand_pose(q_).linear().col(1);
+    update_bounds();
     tool_T_held_ = tool_pose().inverse() * b.world_T_body;
     b.resting = RestingState::kHeld;
     b.support.clear();
