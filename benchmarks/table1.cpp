@@ -1,7 +1,7 @@
 // table1: the paper's Table 1 reproduced in the reference world, side by side with the paper's numbers.
 //
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
-//          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--csv PATH]
+//          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--csv PATH]
 //          [--demos DIR] [--quiet] [--min-success-rate R]
 //
 // Progress (with an estimate of the time left) goes to stderr; the table, 95% Wilson confidence intervals,
@@ -71,6 +71,7 @@ struct Options {
   std::string demos = std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos";
   std::uint64_t seed = 1000;
   int views = 4;
+  std::uint64_t mug_set = 0;  ///< world::TaskSettings::mug_set: 0 = test mugs 1..9, s > 0 = mugs 9s+1..9s+9
   double noise = 0.001;
   std::string csv;
   bool quiet = false;
@@ -79,7 +80,7 @@ struct Options {
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--csv PATH] [--demos DIR] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -100,6 +101,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--demos") o.demos = value();
       else if (a == "--seed") o.seed = std::stoull(value());
       else if (a == "--views") o.views = std::stoi(value());
+      else if (a == "--mug-set") o.mug_set = std::stoull(value());
       else if (a == "--noise") o.noise = std::stod(value());
       else if (a == "--csv") o.csv = value();
       else if (a == "--quiet") o.quiet = true;
@@ -154,7 +156,9 @@ int run(const Options& o, const Field& field) {
       Cell& cell = cells[task_name][method_name];
       for (int trial = 0; trial < o.trials; ++trial) {
         const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(trial);
-        const world::Task task = world::make_task(task_kind(task_name), seed);
+        world::TaskSettings task_settings;
+        task_settings.mug_set = o.mug_set;
+        const world::Task task = world::make_task(task_kind(task_name), seed, task_settings);
         world::TrialSettings settings;
         settings.observation = observation;
         settings.observation.seed = seed;
@@ -181,7 +185,8 @@ int run(const Options& o, const Field& field) {
   if (!o.quiet) std::fprintf(stderr, "\n");
 
   std::printf("Table 1 in the nodtamp reference world: success rate %% [95%% CI] (paper's number), %d trials per cell, "
-              "field %s, %d camera view(s), noise %.1f mm\n\n", o.trials, o.field.c_str(), o.views, 1e3 * o.noise);
+              "field %s, %d camera view(s), noise %.1f mm, mug set %llu\n\n", o.trials, o.field.c_str(), o.views,
+              1e3 * o.noise, static_cast<unsigned long long>(o.mug_set));
   print_header(o.methods);
   for (const auto& t : o.tasks) {
     std::printf("| %s |", t.c_str());

@@ -8,6 +8,25 @@
 using namespace nodtamp;
 using namespace nodtamp::world;
 
+TEST(Tasks, MugSetsDrawOtherMugsOfTheFamily) {
+  // Mug set s draws its test mugs from 9s+1..9s+9, and the bodies are those mugs.
+  TaskSettings other;
+  other.mug_set = 2;
+  for (std::uint64_t seed = 0; seed < 6; ++seed) {
+    const Task a = make_task(TaskKind::kTableClear, seed), b = make_task(TaskKind::kTableClear, seed, other);
+    ASSERT_EQ(a.mug_indices.size(), b.mug_indices.size());
+    EXPECT_NE(a.mug_indices, b.mug_indices);
+    for (std::size_t i = 0; i < a.mug_indices.size(); ++i) {
+      EXPECT_TRUE(b.mug_indices[i] >= 19 && b.mug_indices[i] <= 27);
+      const Body& mug = b.scene.world.body(i == 0 ? "mug_a" : "mug_b");
+      ASSERT_TRUE(mug.mug.has_value());
+      EXPECT_EQ(mug.mug->height, reference_mug(b.mug_indices[i]).height);
+    }
+    const Executor ex(b.scene.world, robot::PandaArm(), b.scene.start);
+    EXPECT_TRUE(ex.ok()) << "seed " << seed << ": " << ex.failure_message();
+  }
+}
+
 TEST(Tasks, SeededCollisionFreeAndDeterministic) {
   for (TaskKind k : {TaskKind::kMugPicking, TaskKind::kMugInsertion, TaskKind::kTableClear, TaskKind::kTableClearHard}) {
     for (std::uint64_t seed = 0; seed < 5; ++seed) {

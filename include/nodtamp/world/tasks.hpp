@@ -52,6 +52,9 @@ struct TaskSettings {
   /// above (bins) or from the front (cabinet) with the hand's yaw set by the grasp, and beyond ~0.7 m such poses
   /// leave the Panda's workspace for many yaws (measured: IK fails at 0.78 m, 0.2 m above the table).
   double max_fixture_reach = 0.70;
+  /// Which nine test mugs the tasks draw from: set 0 is the reference test mugs 1..9; set s > 0 is mugs
+  /// 9 s + 1 .. 9 s + 9 of the same family (reference_mug(i) draws sample_mug_parameters(i)), never seen in testing.
+  std::uint64_t mug_set = 0;
 };
 
 struct Task {
@@ -59,7 +62,7 @@ struct Task {
   std::uint64_t seed = 0;
   Scene scene;
   std::vector<Goal> goals;
-  std::vector<int> mug_indices;  ///< which reference mugs (1..9) were drawn, in goal order
+  std::vector<int> mug_indices;  ///< which reference mugs were drawn (1..9 for mug set 0), in goal order
   TaskSettings settings;
 };
 
@@ -108,7 +111,7 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
       const bool cabinet = kind == TaskKind::kMugInsertion || kind == TaskKind::kTableClearHard;
       for (int i = 0; i < n_mugs; ++i) {
         int idx;
-        do idx = 1 + static_cast<int>(u(rng) * 9.0) % 9;
+        do idx = 9 * static_cast<int>(settings.mug_set) + 1 + static_cast<int>(u(rng) * 9.0) % 9;
         while (std::find(t.mug_indices.begin(), t.mug_indices.end(), idx) != t.mug_indices.end());
         t.mug_indices.push_back(idx);
       }
