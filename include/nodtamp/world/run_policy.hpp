@@ -112,6 +112,9 @@ struct TrialSettings {
   ObservationSettings observation{};
   policy::PolicySettings policy{};
   TaskSettings task{};
+  /// A goal object seen with fewer points than this (occluded from every camera) fails the trial before planning:
+  /// no descriptor field can place a grasp on a handful of points (the analytic field refuses fewer than 8).
+  int min_object_points = 32;
 };
 
 template <class Configuration>
@@ -140,7 +143,21 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
   const policy::Observation obs = policy_observation(task.scene.world, out.clouds);
   const robot::PandaArm arm;
   const auto t1 = Clock::now();
-  out.plan = policy::plan_task(arm, task.scene.start, obs, policy_goal(task), field, library, settings.policy);
+  // An object no camera sees cannot be planned for: a failed trial (plan_task would reject the input).
+  std::string unseen;
+  for (const auto& g : task.goals) {
+    const auto c = obs.clouds.find(g.object);
+    const Eigen::Index n = c == obs.clouds.end() ? 0 : c->second.cols();
+    if (n < settings.min_object_points && unseen.empty())
+      unseen = "'" + g.object + "' was not observed (" + std::to_string(n) + " points, fewer than " +
+               std::to_string(settings.min_object_points) + "): the cameras do not see it";
+  }
+  if (unseen.empty()) {
+    out.plan = policy::plan_task(arm, task.scene.start, obs, policy_goal(task), field, library, settings.policy);
+  } else {
+    out.plan.failure = unseen;
+    out.plan.log.push_back(unseen);
+  }
   out.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
   Executor executor(task.scene.world, arm, task.scene.start);
   execute_plan(executor, out.plan);
