@@ -158,6 +158,14 @@ TEST_F(PolicyTest, HandAnchoredPlacementKeepsTheDemonstratedHandRotationAndHonou
     const se3::Pose demonstrated = world_T_fixture * se3::inverse(skill.object_T_frame[a]) * skill.object_T_ee[a];
     EXPECT_LT((plain.world_T_ee[a].linear() - demonstrated.linear()).norm(), 1e-9) << skill.name;
     EXPECT_LT((plain.world_T_ee[a].translation() - demonstrated.translation()).norm(), 0.01) << skill.name;
+    // Naming the grasp's demonstration (here the same one: the held grasp of the placement's demonstration) changes
+    // nothing; a grasp demonstrated elsewhere on the object moves the start by the difference (not checked here).
+    policy::Attachment named{grasp};
+    named.object_T_ee_demo = skill.object_T_ee[a];
+    const auto same = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],
+                                          library_->queries.per_skill[k], named, world_T_fixture);
+    for (std::size_t t = 0; t < skill.size(); ++t)
+      EXPECT_LT(se3::distance(same.world_T_ee[t], plain.world_T_ee[t]).translation, 1e-9) << skill.name << " step " << t;
     policy::Attachment turned{grasp * roll};
     turned.grasp_roll = roll;
     const auto rolled = policy::adapt_skill(*field_, shape, skill, library_->trajectories[k],

@@ -57,6 +57,11 @@ struct Attachment {
   /// turn about its approach axis, and the policy may execute the turned twin (see PolicySettings::use_hand_symmetry).
   /// Demonstrated hand poses relative to a fixture are then turned the same way.
   se3::Pose grasp_roll = se3::Pose::Identity();
+  /// The demonstrated grasp of the skill that picked the object up (its object_T_ee at the contact step). With it a
+  /// hand-anchored placement starts from the object pose that grasp implies, world_T_ee_grasp (object_T_ee_demo)^-1,
+  /// so that a placement composes with a grasp from another demonstration (a rim grasp, then the cabinet's
+  /// insertion). Without it the placement skill's own demonstrated grasp is assumed.
+  std::optional<se3::Pose> object_T_ee_demo;
   /// The height (world z) of the bottom of the held object's cloud as observed before the grasp (see
   /// lowest_height); with it, placements of upright objects align the bottom with the demonstration's.
   std::optional<double> observed_bottom_z;
@@ -187,8 +192,13 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     if (from) prediction = T_z[*from] * se3::inverse(skill.object_T_frame[*from]) * skill.object_T_frame[t];
     // world_T_f T_z^-1 world_T_ee_grasp = world_T_f f_T_ee_demo  <=>  T_z = world_T_ee_grasp f_T_ee_demo^-1
     const bool anchored_start = !from && hand_anchored;
-    if (anchored_start)
-      prediction = attachment->world_T_ee_grasp * se3::inverse(attachment->grasp_roll) * se3::inverse(frame_T_ee(t));
+    if (anchored_start) {
+      // T_z = world_T_object_now o_T_f(t), world_T_object_now = world_T_ee_grasp roll^-1 o_T_ee_grasp^-1 (the
+      // placement skill's own held grasp o_T_ee(t) when the grasp's demonstration is not known).
+      const se3::Pose& o_T_ee = attachment->object_T_ee_demo ? *attachment->object_T_ee_demo : skill.object_T_ee[t];
+      prediction = attachment->world_T_ee_grasp * se3::inverse(attachment->grasp_roll) * se3::inverse(o_T_ee) *
+                   skill.object_T_frame[t];
+    }
     const auto r = optimize::optimize(field, object_shape, frame_queries, z[t], s, prediction);
     T_z[t] = r.world_T_local;
     if (prediction && !anchored_start) {

@@ -641,6 +641,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           // Step t commands "at pose t, gripper g_t": the fingers move once the hand is there.
           if (std::abs(gripper[t] - previous_gripper) > 0.5) {
             gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true);
+            if (gripper[t] < 0.5 && sim.held) sim.held->object_T_ee_demo = skill.object_T_ee[t];
             previous_gripper = gripper[t];
             if (gripper[t] >= 0.5) {  // released: the fingers leave it from contact
               allow_hand(slot.object, true);
@@ -649,8 +650,10 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           }
         }
         // A key-frame skill ends at its contact pose: the gripper event happens there.
-        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
+        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame) {
           gripper_event(seg, slot.grasp, skill.name, slot.object, false);
+          if (slot.grasp && sim.held) sim.held->object_T_ee_demo = skill.object_T_ee[anchor_index(skill)];
+        }
         if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
         if (failure.empty() && !slot.grasp && !sim.held && settings.post_release_retreat > 0.0) {
           Segment retreat;
