@@ -111,9 +111,9 @@ struct AdaptSettings {
   /// aligns shapes as wholes; a taller mug then ends lower (its centroid sits higher), which a tight cabinet does
   /// not forgive. Gravity makes the bottom what a placement is about.
   bool align_support = true;
-  /// Placements of held objects: the release step starts from where the demonstrated hand pose relative to the
-  /// fixture puts the object (T_z = world_T_ee_grasp * f_T_ee_demo^-1, i.e. the grasp is assumed to be the
-  /// demonstrated one) and is refined locally from there (`placement_step`), instead of a cold search. A held
+  /// Placements of held objects: the release step starts from the object pose the grasp implies, placed where the
+  /// demonstration put the object (T_z = world_T_ee_grasp o_T_ee_grasp^-1 o_T_f(t), see
+  /// Attachment::object_T_ee_demo), and is refined locally from there (`placement_step`), not by a cold search. A held
   /// object's yaw about the vertical is where descriptor matching is weakest (a body of revolution whose only
   /// asymmetry, the handle, sits where the fixture's query points are sparse); cold starts found lower-cost wrong
   /// yaws on 9 of 10 cabinet insertions, swinging the hand into the cabinet, and a local refinement still drifted
@@ -172,8 +172,6 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   const bool release = attachment.has_value() && releases_at_contact(skill);
   const std::size_t anchor = std::min(release ? anchor_index(skill) : contact_index(skill), n - 1);
   const std::size_t last_optimized = release ? anchor : n - 1;
-  // f_T_ee(t) = o_T_f(t)^-1 o_T_ee(t): the demonstrated hand in the fixture frame (the fixture does not move).
-  auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };
   const bool hand_anchored = release && settings.placement_from_demonstrated_hand;
   auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
     optimize::OptimizeSettings s = from ? settings.next_steps : (hand_anchored ? settings.placement_step : settings.first_step);
@@ -190,7 +188,6 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     // Warm start: the previous solution moved by the demonstrated motion between the two steps.
     std::optional<se3::Pose> prediction;
     if (from) prediction = T_z[*from] * se3::inverse(skill.object_T_frame[*from]) * skill.object_T_frame[t];
-    // world_T_f T_z^-1 world_T_ee_grasp = world_T_f f_T_ee_demo  <=>  T_z = world_T_ee_grasp f_T_ee_demo^-1
     const bool anchored_start = !from && hand_anchored;
     if (anchored_start) {
       // T_z = world_T_object_now o_T_f(t), world_T_object_now = world_T_ee_grasp roll^-1 o_T_ee_grasp^-1 (the
@@ -269,6 +266,8 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     for (auto& T : T_z) T = T * shift;
     out.support_shift = h_now - h_demo;
   }
+  // f_T_ee(t) = o_T_f(t)^-1 o_T_ee(t): the demonstrated hand in the fixture frame (the fixture does not move).
+  auto frame_T_ee = [&](std::size_t t) { return se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]; };
   for (std::size_t t = 0; t < n; ++t) {
     se3::Pose world_T_ee;
     if (!attachment) {

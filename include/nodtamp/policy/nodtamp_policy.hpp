@@ -269,6 +269,14 @@ inline std::vector<se3::Pose> straight_line(const se3::Pose& from, const se3::Po
   return out;
 }
 
+/// The targets tracked between two consecutive skill targets: `to` itself, or straight sub-steps of at most 1 cm and
+/// 0.1 rad when the two are farther apart.
+inline std::vector<se3::Pose> tracking_substeps(const se3::Pose& from, const se3::Pose& to) {
+  const auto d = se3::distance(from, to);
+  const int n = static_cast<int>(std::ceil(std::max(d.translation / 0.01, d.rotation / 0.1)));
+  return n > 1 ? straight_line(from, to, n) : std::vector<se3::Pose>{to};
+}
+
 }  // namespace detail_policy
 
 /// Plans the whole task. `robot` is the arm at its real base; q_start its configuration now.
@@ -385,10 +393,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       // Whether IK can follow `targets` (with the straight sub-steps of step 3) from q, collisions aside.
       auto can_track = [&](Configuration q, const std::vector<se3::Pose>& targets) -> bool {
         for (std::size_t t = 1; t < targets.size(); ++t) {
-          const auto d = se3::distance(targets[t - 1], targets[t]);
-          const int n = static_cast<int>(std::ceil(std::max(d.translation / 0.01, d.rotation / 0.1)));
-          const std::vector<se3::Pose> sub =
-              n > 1 ? detail_policy::straight_line(targets[t - 1], targets[t], n) : std::vector<se3::Pose>{targets[t]};
+          const std::vector<se3::Pose> sub = detail_policy::tracking_substeps(targets[t - 1], targets[t]);
           for (std::size_t j = 0; j < sub.size(); ++j) {
             auto ik = settings.tracking_ik;
             ik.seed = settings.seed + j;
@@ -402,8 +407,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
 
       // A gripper event at the current configuration: the segment so far ends, the fingers move, and the scene
       // graph follows (a grasp attaches the object's cloud to the hand, a release puts it back in the world).
+      // object_T_ee_demo: the closing skill's demonstrated grasp (Attachment::object_T_ee_demo).
       auto gripper_event = [&](Segment& seg, bool close, const std::string& skill_name, const std::string& object,
-                               bool mark_release) {
+                               bool mark_release, const se3::Pose& object_T_ee_demo) {
         if (!seg.path.empty()) sim.segments.push_back(seg);
         seg.path.clear();
         seg.hand_targets.clear();
@@ -417,6 +423,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
           sim.held = Attachment{robot.tool_pose(sim.q), std::nullopt};
           sim.held->grasp_roll = sim.grasp_roll;
+          sim.held->object_T_ee_demo = object_T_ee_demo;
           if (const auto c = observation.clouds.find(object); c != observation.clouds.end() && c->second.cols() > 0)
             sim.held->observed_bottom_z = lowest_height(c->second);
           sim.held_object = object;
@@ -612,12 +619,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
         for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
           // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
-          std::vector<se3::Pose> sub = {targets[t]};
-          if (t > 0) {
-            const auto d = se3::distance(targets[t - 1], targets[t]);
-            const int n = static_cast<int>(std::ceil(std::max(d.translation / 0.01, d.rotation / 0.1)));
-            if (n > 1) sub = detail_policy::straight_line(targets[t - 1], targets[t], n);
-          }
+          const std::vector<se3::Pose> sub =
+              t > 0 ? detail_policy::tracking_substeps(targets[t - 1], targets[t]) : std::vector<se3::Pose>{targets[t]};
           std::vector<Configuration> one;
           if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
           if (settings.check_skill_collisions) {
@@ -640,8 +643,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           seg.hand_targets.push_back(targets[t]);
           // Step t commands "at pose t, gripper g_t": the fingers move once the hand is there.
           if (std::abs(gripper[t] - previous_gripper) > 0.5) {
-            gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true);
-            if (gripper[t] < 0.5 && sim.held) sim.held->object_T_ee_demo = skill.object_T_ee[t];
+            gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true, skill.object_T_ee[t]);
             previous_gripper = gripper[t];
             if (gripper[t] >= 0.5) {  // released: the fingers leave it from contact
               allow_hand(slot.object, true);
@@ -650,10 +652,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           }
         }
         // A key-frame skill ends at its contact pose: the gripper event happens there.
-        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame) {
-          gripper_event(seg, slot.grasp, skill.name, slot.object, false);
-          if (slot.grasp && sim.held) sim.held->object_T_ee_demo = skill.object_T_ee[anchor_index(skill)];
-        }
+        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
+          gripper_event(seg, slot.grasp, skill.name, slot.object, false, skill.object_T_ee[anchor_index(skill)]);
         if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
         if (failure.empty() && !slot.grasp && !sim.held && settings.post_release_retreat > 0.0) {
           Segment retreat;

@@ -234,7 +234,7 @@ struct CabinetParameters {
 /// Only the opening is tight: the depth leaves room for a placement learned on another mug (the fixture frame is
 /// at the opening, so a smaller mug placed where the demonstration's was ends deeper). The clearances leave the
 /// planning model (each observed point a 5 mm sphere, held clouds covered by voxel spheres) room to pass the mug
-/// through the opening; a hand above the rim still cannot (its palm is 20 cm wide and 10 cm tall).
+/// through the opening; a hand above the rim still cannot (its fingers reach 33 mm above the rim, and the palm is 20 cm wide).
 inline CabinetParameters cabinet_for_mug(const MugParameters& m, double side_clearance = 0.02, double top_clearance = 0.04,
                                          double depth_clearance = 0.03) {
   validate(m);

@@ -148,9 +148,10 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
   for (const auto& g : task.goals) {
     const auto c = obs.clouds.find(g.object);
     const Eigen::Index n = c == obs.clouds.end() ? 0 : c->second.cols();
-    if (n < settings.min_object_points && unseen.empty())
-      unseen = "'" + g.object + "' was not observed (" + std::to_string(n) + " points, fewer than " +
-               std::to_string(settings.min_object_points) + "): the cameras do not see it";
+    if (n >= settings.min_object_points) continue;
+    unseen = "'" + g.object + "' was not observed (" + std::to_string(n) + " points, fewer than " +
+             std::to_string(settings.min_object_points) + "): the cameras do not see it";
+    break;
   }
   if (unseen.empty()) {
     out.plan = policy::plan_task(arm, task.scene.start, obs, policy_goal(task), field, library, settings.policy);
