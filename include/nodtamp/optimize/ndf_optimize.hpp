@@ -81,6 +81,12 @@ struct OptimizeSettings {
   // evaluation each on the coarse subset): cheap screening that lifts the per-start success rate.
   int start_candidates = 32;
   int refine_starts = 2;          // best coarse starts refined (a warm start is always refined)
+  // With refine_separation > 0 the refined starts are distinct basins: taken by coarse cost, a start whose coarse
+  // pose lies within refine_separation (m) and refine_separation_rad of one already taken is skipped. Starts that
+  // reach the same basin crowd out the others otherwise: on the handle grasp the coarse ranking put the true handle
+  // below four copies of a wrong-side basin on a third of the mugs.
+  double refine_separation = 0.0;
+  double refine_separation_rad = 0.3;
   // The fine stage runs on a seeded random subset of this many queries (all features; 0 = all queries), then
   // `polish_iterations` more iterations on all queries; the reported cost is always on all queries.
   int refine_queries = 128;
@@ -113,6 +119,7 @@ struct StartStatistics {
   bool pruned = false;                // dropped halfway through the coarse stage
   bool refined = false;               // optimized on all queries
   double final_cost = std::numeric_limits<double>::quiet_NaN();   // cost on all queries (refined starts)
+  se3::Pose final_pose = se3::Pose::Identity();  // where a refined start ended (its local optimum)
   int iterations = 0;                 // both stages
   bool converged = false;
 };
@@ -296,6 +303,9 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       settings.polish_iterations < 0)
     detail::fail("optimize: coarse_queries, coarse_iterations, max_iterations, refine_queries, polish_iterations "
                  "must be >= 0, refine_starts and start_candidates >= 1");
+  if (!(settings.refine_separation >= 0.0) || !(settings.refine_separation_rad >= 0.0) ||
+      !std::isfinite(settings.refine_separation) || !std::isfinite(settings.refine_separation_rad))
+    detail::fail("optimize: refine_separation and refine_separation_rad must be finite and >= 0");
   if (settings.loss == Loss::kL1 && !(settings.l1_epsilon > 0.0)) detail::fail("optimize: l1_epsilon must be > 0");
   if (!(settings.time_limit_s > 0.0)) detail::fail("optimize: time_limit_s must be > 0");
   if (settings.upright) {
@@ -594,8 +604,21 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     if (wa != wb) return wa;  // the warm start first
     return states[a].cost < states[b].cost;
   });
-  const int n_refine = std::min<int>(static_cast<int>(order.size()),
-                                     settings.refine_starts + (warm_start && n_starts > 1 ? 1 : 0));
+  const int refine_wanted = settings.refine_starts + (warm_start && n_starts > 1 ? 1 : 0);
+  if (settings.refine_separation > 0.0) {
+    std::vector<int> distinct;
+    for (int s : order) {
+      if (static_cast<int>(distinct.size()) >= refine_wanted) break;
+      bool near = false;
+      for (int d : distinct) {
+        const auto gap = se3::distance(states[s].T, states[d].T);
+        if (gap.translation < settings.refine_separation && gap.rotation < settings.refine_separation_rad) near = true;
+      }
+      if (!near || result.starts[s].warm) distinct.push_back(s);
+    }
+    order = std::move(distinct);
+  }
+  const int n_refine = std::min<int>(static_cast<int>(order.size()), refine_wanted);
   for (int k = 0; k < n_refine; ++k) {
     const int s = order[k];
     auto& st = states[s];
@@ -630,6 +653,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       st.cost = fine.evaluate_cost(st.T);  // the cost on all queries, features only
     }
     stats.final_cost = st.cost;
+    stats.final_pose = st.T;
     stats.converged = converged;
     if (st.cost < result.cost) {
       result.cost = st.cost;

@@ -81,10 +81,14 @@ inline double lowest_height(const descriptor::Points& cloud, double fraction = 0
 
 struct AdaptSettings {
   /// The contact step: cold, many random starts (it anchors the whole chain, so it gets more than the default).
+  /// Every start is refined (no halving by coarse cost), duplicates of a basin once: the coarse stage's smooth
+  /// features cannot see a handle, and on the handle grasp the true handle ranked in the pruned half on 5 of 40
+  /// MugInsertion seeds (tests/policy, docs/policy.md).
   optimize::OptimizeSettings first_step = [] {
     optimize::OptimizeSettings s;
     s.num_starts = 30;
-    s.refine_starts = 4;
+    s.refine_starts = 30;
+    s.refine_separation = 0.004;
     return s;
   }();
   optimize::OptimizeSettings next_steps = [] {
