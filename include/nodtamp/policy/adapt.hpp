@@ -15,6 +15,7 @@
 #include <chrono>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "nodtamp/descriptor/descriptor_field.hpp"
@@ -129,6 +130,15 @@ struct AdaptSettings {
     s.max_iterations = 40;
     return s;
   }();
+  /// Which local optimum of the cold anchor step to build on: 0 the lowest cost; k the k-th next distinct one (refined
+  /// starts that ended at least alternative_separation m or alternative_separation_rad apart, with a cost within
+  /// alternative_max_cost_ratio of the best). A k past the last distinct optimum uses the last. The policy asks for
+  /// k > 0 when a plan built on the best grasp fails (AdaptedSkill::anchor_optima says how many there are): where
+  /// the field ranks a wrong-side grasp first, the true handle is often the next optimum.
+  int anchor_optimum = 0;
+  double alternative_separation = 0.015;
+  double alternative_separation_rad = 0.3;
+  double alternative_max_cost_ratio = 2.0;
   /// A warm-started step whose optimum lies farther than this from the demonstrated motion is replaced by it.
   double max_step_deviation = 0.01;           ///< m
   double max_step_rotation_deviation = 0.15;  ///< rad
@@ -144,6 +154,8 @@ struct AdaptedSkill {
   int optimizations = 0;
   int rejected_steps = 0;             ///< warm steps replaced by the demonstrated motion
   double support_shift = 0.0;         ///< m, the vertical shift of align_support (0 when not applied)
+  int anchor_optima = 1;              ///< distinct optima of the cold anchor step (see AdaptSettings::anchor_optimum)
+  int anchor_optimum = 0;             ///< the one this adaptation builds on
   long long query_evaluations = 0;
   double time_s = 0.0;
 };
@@ -160,6 +172,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     detail::fail("adapt_skill: skill '" + skill.name + "' has " + std::to_string(skill.size()) + " steps but " +
                  std::to_string(z.size()) + " feature targets");
   if (settings.stride < 1) detail::fail("adapt_skill: stride must be >= 1");
+  if (settings.anchor_optimum < 0) detail::fail("adapt_skill: anchor_optimum must be >= 0");
   if (attachment && !world_T_frame) detail::fail("adapt_skill: a held object's skill needs the target frame pose");
   if (world_T_frame) se3::require_pose(*world_T_frame, "adapt_skill target frame pose");
   AdaptedSkill out;
@@ -202,6 +215,28 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     }
     const auto r = optimize::optimize(field, object_shape, frame_queries, z[t], s, prediction);
     T_z[t] = r.world_T_local;
+    double step_cost = r.cost;
+    if (!from && !anchored_start) {
+      // The distinct optima of the cold anchor step, by cost: the k-th is where an alternative adaptation starts.
+      std::vector<std::pair<double, se3::Pose>> optima;
+      for (const auto& st : r.starts)
+        if (st.refined && std::isfinite(st.final_cost)) optima.emplace_back(st.final_cost, st.final_pose);
+      std::stable_sort(optima.begin(), optima.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      std::vector<std::pair<double, se3::Pose>> distinct;
+      for (const auto& [cost, T] : optima) {
+        if (!distinct.empty() && cost > settings.alternative_max_cost_ratio * optima.front().first) break;
+        bool seen = false;
+        for (const auto& D : distinct) {
+          const auto gap = se3::distance(T, D.second);
+          if (gap.translation < settings.alternative_separation && gap.rotation < settings.alternative_separation_rad)
+            seen = true;
+        }
+        if (!seen) distinct.emplace_back(cost, T);
+      }
+      out.anchor_optima = std::max<int>(1, static_cast<int>(distinct.size()));
+      out.anchor_optimum = std::min(settings.anchor_optimum, out.anchor_optima - 1);
+      if (out.anchor_optimum > 0) std::tie(step_cost, T_z[t]) = distinct[static_cast<std::size_t>(out.anchor_optimum)];
+    }
     if (prediction && !anchored_start) {
       // Where the features are weak (far from the object) a step can jump to another basin; the demonstrated
       // motion is the better guess there.
@@ -212,8 +247,8 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
       }
     }
     optimized[t] = 1;
-    if (out.optimizations == 0) out.first_cost = r.cost;
-    cost_sum += r.cost;
+    if (out.optimizations == 0) out.first_cost = step_cost;
+    cost_sum += step_cost;
     ++out.optimizations;
     out.query_evaluations += r.query_evaluations;
   };

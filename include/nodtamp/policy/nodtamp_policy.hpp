@@ -221,6 +221,10 @@ struct PolicySettings {
   /// of a grasp skill's first pose lets IK follow the whole skill, the turned twin is tried (handle grasps far out
   /// on the table ran into the Panda's wrist limits one way and not the other). Methods with motion planning only.
   bool use_hand_symmetry = true;
+  /// Retries of a failed skill plan before the next one, each holding the failed skill's object another way: the
+  /// grasp's hand turned the other way (when a later skill failed; motion planning methods), then the grasp anchored
+  /// at its contact step's next distinct optimum (AdaptSettings::anchor_optimum). 0 turns retries off.
+  int max_grasp_retries = 3;
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
   /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
   /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
@@ -247,6 +251,7 @@ struct PolicyPlan {
   std::vector<std::string> chosen_skills;  ///< per skeleton slot
   double skill_cost = 0.0;                 ///< the search cost of the chosen plan
   int plans_tried = 0;
+  int grasp_retries = 0;                   ///< re-simulations of a plan with another grasp (see max_grasp_retries)
   PolicyTimings timings;
   std::vector<std::string> log;  ///< one line per decision, for people
 };
@@ -361,345 +366,388 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       plan.log.push_back("plan " + std::to_string(plan.plans_tried) + ": " + names + ", feature cost " +
                          std::to_string(cost));
 
-      // ---- simulate the plan: adapt, plan motions, track; fail fast with a reason.
-      collision::Scene<R> scene(robot, settings.scene);
-      for (const auto& [name, cloud] : observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
-      for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
-      detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", se3::Pose::Identity(), {}};
-      std::string failure;
-
-      auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
-                       std::vector<Configuration>& out_path, std::size_t first_step = 0) -> bool {
-        Configuration q = sim.q;
-        for (std::size_t t = 0; t < targets.size(); ++t) {
-          auto ik = settings.tracking_ik;
-          ik.seed = settings.seed + t;
-          const auto r = robot::solve_ik(robot, targets[t], ik, q);
-          if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) {
-            failure = std::string(kind == Segment::Kind::kSkill ? "tracking" : "interpolation") + " of " + skill_name +
-                      " failed at step " + std::to_string(first_step + t) + " (" +
-                      (r.solved() ? "joint jump of " + std::to_string((r.q - q).cwiseAbs().maxCoeff()) + " rad"
-                                  : std::string("IK ") + robot::to_string(r.status)) +
-                      ", the hand was " + std::to_string(se3::distance(robot.tool_pose(q), targets[t]).translation) +
-                      " m from the target)";
-            return false;
-          }
-          q = r.q;
-          out_path.push_back(q);
-        }
-        return true;
+      // Retries of this skill plan holding an object another way (beyond the paper): the grasp's hand turned half
+      // a turn about its approach axis (a grasp reachable either way may leave the placement reachable only one way),
+      // or the grasp anchored at the next distinct optimum of its contact step (where the field ranks a wrong-side
+      // grasp first). variants[i] applies to grasp slot i; roll -1 lets IK decide (use_hand_symmetry).
+      struct GraspVariant {
+        int roll = -1;  // -1: as IK allows; 0: as adapted; 1: turned half a turn
+        int optimum = 0;
       };
+      std::vector<GraspVariant> variants(skeleton.size());
+      std::vector<int> executed_roll(skeleton.size(), 0), grasp_optima(skeleton.size(), 1);
+      for (int retry = 0;; ++retry) {
+        std::size_t failed_slot = 0;
+        // ---- simulate the plan: adapt, plan motions, track; fail fast with a reason.
+        collision::Scene<R> scene(robot, settings.scene);
+        for (const auto& [name, cloud] : observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
+        for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
+        detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", se3::Pose::Identity(), {}};
+        std::string failure;
 
-      // Whether IK can follow `targets` (with the straight sub-steps of step 3) from q, collisions aside.
-      auto can_track = [&](Configuration q, const std::vector<se3::Pose>& targets) -> bool {
-        for (std::size_t t = 1; t < targets.size(); ++t) {
-          const std::vector<se3::Pose> sub = detail_policy::tracking_substeps(targets[t - 1], targets[t]);
-          for (std::size_t j = 0; j < sub.size(); ++j) {
+        auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
+                         std::vector<Configuration>& out_path, std::size_t first_step = 0) -> bool {
+          Configuration q = sim.q;
+          for (std::size_t t = 0; t < targets.size(); ++t) {
             auto ik = settings.tracking_ik;
-            ik.seed = settings.seed + j;
-            const auto r = robot::solve_ik(robot, sub[j], ik, q);
-            if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) return false;
+            ik.seed = settings.seed + t;
+            const auto r = robot::solve_ik(robot, targets[t], ik, q);
+            if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) {
+              failure = std::string(kind == Segment::Kind::kSkill ? "tracking" : "interpolation") + " of " + skill_name +
+                        " failed at step " + std::to_string(first_step + t) + " (" +
+                        (r.solved() ? "joint jump of " + std::to_string((r.q - q).cwiseAbs().maxCoeff()) + " rad"
+                                    : std::string("IK ") + robot::to_string(r.status)) +
+                        ", the hand was " + std::to_string(se3::distance(robot.tool_pose(q), targets[t]).translation) +
+                        " m from the target)";
+              return false;
+            }
             q = r.q;
+            out_path.push_back(q);
           }
-        }
-        return true;
-      };
+          return true;
+        };
 
-      // A gripper event at the current configuration: the segment so far ends, the fingers move, and the scene
-      // graph follows (a grasp attaches the object's cloud to the hand, a release puts it back in the world).
-      // object_T_ee_demo: the closing skill's demonstrated grasp (Attachment::object_T_ee_demo).
-      auto gripper_event = [&](Segment& seg, bool close, const std::string& skill_name, const std::string& object,
-                               bool mark_release, const se3::Pose& object_T_ee_demo) {
-        if (!seg.path.empty()) sim.segments.push_back(seg);
-        seg.path.clear();
-        seg.hand_targets.clear();
-        Segment g;
-        g.kind = close ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
-        if (!close) g.opening = settings.release_opening;
-        g.skill = skill_name;
-        g.object = object;
-        sim.segments.push_back(g);
-        if (close) {
-          if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
-          sim.held = Attachment{robot.tool_pose(sim.q), std::nullopt};
-          sim.held->grasp_roll = sim.grasp_roll;
-          sim.held->object_T_ee_demo = object_T_ee_demo;
-          if (const auto c = observation.clouds.find(object); c != observation.clouds.end() && c->second.cols() > 0)
-            sim.held->observed_bottom_z = lowest_height(c->second);
-          sim.held_object = object;
-        } else {
-          if (scene.holds(object)) scene.detach_to_world(object, sim.q);
-          if constexpr (requires { scene.set_finger_opening(0.0); }) scene.set_finger_opening(settings.release_opening);
-          sim.held.reset();
-          if (mark_release) {
-            sim.held_object.clear();
-            sim.just_released = object;
+        // Whether IK can follow `targets` (with the straight sub-steps of step 3) from q, collisions aside.
+        auto can_track = [&](Configuration q, const std::vector<se3::Pose>& targets) -> bool {
+          for (std::size_t t = 1; t < targets.size(); ++t) {
+            const std::vector<se3::Pose> sub = detail_policy::tracking_substeps(targets[t - 1], targets[t]);
+            for (std::size_t j = 0; j < sub.size(); ++j) {
+              auto ik = settings.tracking_ik;
+              ik.seed = settings.seed + j;
+              const auto r = robot::solve_ik(robot, sub[j], ik, q);
+              if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) return false;
+              q = r.q;
+            }
           }
-        }
-      };
+          return true;
+        };
 
-      for (std::size_t i = 0; i < chosen.size() && failure.empty(); ++i) {
-        const skills::Skill& skill = *chosen[i];
-        const auto& slot = skeleton[i];
-        const int k = chosen_index[i];
-        // 1. Hand targets for this skill.
-        const auto t_adapt = Clock::now();
-        std::vector<se3::Pose> targets;
-        std::vector<double> gripper;
-        const std::optional<se3::Pose> world_T_frame =
-            slot.grasp ? std::nullopt : std::optional<se3::Pose>(observation.fixtures.at(slot.target));
-        const std::optional<Attachment> attachment = slot.grasp ? std::nullopt : sim.held;
-        if (!slot.grasp && !sim.held) {
-          failure = "skill " + skill.name + " places '" + slot.object + "' but the hand holds nothing";
-          break;
-        }
-        if (method.adaptation == Adaptation::kRigid) {
-          if (slot.grasp) {
-            // NDF-ESTIMATE of the object pose, then the demonstrated poses rigidly: T_obj_now T_obj_src^-1 T_src[t].
-            auto s = settings.adapt.first_step;
-            s.seed = settings.seed + 101 * i;
-            if (settings.adapt.upright_objects)
-              s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), skill.world_T_object_demo.linear()};
-            const auto est = optimize::optimize(field, shapes.at(slot.object), library.queries.object.at(skill.category),
-                                                library.object_features[static_cast<std::size_t>(k)], s);
-            for (std::size_t t = 0; t < skill.size(); ++t) targets.push_back(est.world_T_local * skill.object_T_ee[t]);
+        // A gripper event at the current configuration: the segment so far ends, the fingers move, and the scene
+        // graph follows (a grasp attaches the object's cloud to the hand, a release puts it back in the world).
+        // object_T_ee_demo: the closing skill's demonstrated grasp (Attachment::object_T_ee_demo).
+        auto gripper_event = [&](Segment& seg, bool close, const std::string& skill_name, const std::string& object,
+                                 bool mark_release, const se3::Pose& object_T_ee_demo) {
+          if (!seg.path.empty()) sim.segments.push_back(seg);
+          seg.path.clear();
+          seg.hand_targets.clear();
+          Segment g;
+          g.kind = close ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper;
+          if (!close) g.opening = settings.release_opening;
+          g.skill = skill_name;
+          g.object = object;
+          sim.segments.push_back(g);
+          if (close) {
+            if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
+            sim.held = Attachment{robot.tool_pose(sim.q), std::nullopt};
+            sim.held->grasp_roll = sim.grasp_roll;
+            sim.held->object_T_ee_demo = object_T_ee_demo;
+            if (const auto c = observation.clouds.find(object); c != observation.clouds.end() && c->second.cols() > 0)
+              sim.held->observed_bottom_z = lowest_height(c->second);
+            sim.held_object = object;
           } else {
-            for (std::size_t t = 0; t < skill.size(); ++t)
-              targets.push_back(*world_T_frame * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t] *
-                                sim.held->grasp_roll);
+            if (scene.holds(object)) scene.detach_to_world(object, sim.q);
+            if constexpr (requires { scene.set_finger_opening(0.0); }) scene.set_finger_opening(settings.release_opening);
+            sim.held.reset();
+            if (mark_release) {
+              sim.held_object.clear();
+              sim.just_released = object;
+            }
           }
-          gripper = skill.gripper;
-        } else {
-          skills::Skill view = skill;
-          std::vector<descriptor::Features> z = library.trajectories[static_cast<std::size_t>(k)];
-          if (method.adaptation == Adaptation::kKeyFrame) {
-            // Only the key frame: the contact step, where the gripper command changes (the step before it for a
-            // release, see anchor_index), or the last step.
-            const std::size_t c = anchor_index(skill);
-            view.object_T_frame = {skill.object_T_frame[c]};
-            view.object_T_ee = {skill.object_T_ee[c]};
-            view.gripper = {skill.gripper[c]};
-            z = {z[c]};
-          }
-          auto adapt_settings = settings.adapt;
-          adapt_settings.seed = settings.seed * 131 + static_cast<std::uint64_t>(k);
-          const std::string key = std::to_string(k) + "|" + slot.object + "|" + slot.target + "|" +
-                                  (attachment ? pose_key(attachment->world_T_ee_grasp) : std::string("free"));
-          auto cached = adapted_cache.find(key);
-          if (cached == adapted_cache.end())
-            cached = adapted_cache
-                         .emplace(key, adapt_skill(field, shapes.at(slot.object), view, z,
-                                                   library.queries.per_skill[static_cast<std::size_t>(k)], attachment,
-                                                   world_T_frame, adapt_settings))
-                         .first;
-          const AdaptedSkill& adapted = cached->second;
-          targets = adapted.world_T_ee;
-          gripper = adapted.gripper;
-        }
-        plan.timings.adapt_s += seconds_since(t_adapt);
+        };
 
-        // 2. The transition to the first target.
-        const auto t_motion = Clock::now();
-        if (method.motion_planning) {
-          // NDF+ reaches its key frame directly: the planner must ignore the object it is about to touch.
-          const bool keyframe = method.adaptation == Adaptation::kKeyFrame;
-          if (keyframe && slot.grasp) scene.remove(slot.object);
-          if (keyframe && !slot.grasp) scene.remove(slot.target);
-          auto rrt = settings.rrt;
-          rrt.seed = settings.seed * 977 + i;
-          auto goals = settings.goals;
-          goals.seed = settings.seed * 389 + i;
-          // Right after a release the fingers still touch the object they let go: the next motion may start in
-          // contact with it (hand and finger links only), and the object is an obstacle again once it has left.
-          const std::string released = sim.just_released;
-          if (!released.empty() && scene.contains(released)) {
-            scene.allow_contact(released, settings.hand_link);
-            for (int l : settings.finger_links) scene.allow_contact(released, l);
+        for (std::size_t i = 0; i < chosen.size() && failure.empty(); ++i) {
+          failed_slot = i;
+          const skills::Skill& skill = *chosen[i];
+          const auto& slot = skeleton[i];
+          const int k = chosen_index[i];
+          // 1. Hand targets for this skill.
+          const auto t_adapt = Clock::now();
+          std::vector<se3::Pose> targets;
+          std::vector<double> gripper;
+          const std::optional<se3::Pose> world_T_frame =
+              slot.grasp ? std::nullopt : std::optional<se3::Pose>(observation.fixtures.at(slot.target));
+          const std::optional<Attachment> attachment = slot.grasp ? std::nullopt : sim.held;
+          if (!slot.grasp && !sim.held) {
+            failure = "skill " + skill.name + " places '" + slot.object + "' but the hand holds nothing";
+            break;
           }
-          // Goal configurations from which the whole skill can be tracked come first: an IK solution of the skill's
-          // first pose near a joint limit reaches that pose but cannot follow the skill (3 of 10 cabinet insertions
-          // failed tracking so). Without a valid goal, plan_to_pose says why.
-          motion::PlanResult<Configuration> r;
-          auto samples = motion::sample_goal_configurations(scene.robot(), scene, targets.front(), sim.q, goals);
-          std::vector<Configuration> trackable, untrackable;
-          for (const auto& g : samples.goals) (can_track(g, targets) ? trackable : untrackable).push_back(g);
-          if (slot.grasp) sim.grasp_roll = se3::Pose::Identity();
-          if (trackable.empty() && slot.grasp && settings.use_hand_symmetry && scene.valid(sim.q)) {
+          if (method.adaptation == Adaptation::kRigid) {
+            if (slot.grasp) {
+              // NDF-ESTIMATE of the object pose, then the demonstrated poses rigidly: T_obj_now T_obj_src^-1 T_src[t].
+              auto s = settings.adapt.first_step;
+              s.seed = settings.seed + 101 * i;
+              if (settings.adapt.upright_objects)
+                s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), skill.world_T_object_demo.linear()};
+              const auto est = optimize::optimize(field, shapes.at(slot.object), library.queries.object.at(skill.category),
+                                                  library.object_features[static_cast<std::size_t>(k)], s);
+              for (std::size_t t = 0; t < skill.size(); ++t) targets.push_back(est.world_T_local * skill.object_T_ee[t]);
+            } else {
+              for (std::size_t t = 0; t < skill.size(); ++t)
+                targets.push_back(*world_T_frame * se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t] *
+                                  sim.held->grasp_roll);
+            }
+            gripper = skill.gripper;
+          } else {
+            skills::Skill view = skill;
+            std::vector<descriptor::Features> z = library.trajectories[static_cast<std::size_t>(k)];
+            if (method.adaptation == Adaptation::kKeyFrame) {
+              // Only the key frame: the contact step, where the gripper command changes (the step before it for a
+              // release, see anchor_index), or the last step.
+              const std::size_t c = anchor_index(skill);
+              view.object_T_frame = {skill.object_T_frame[c]};
+              view.object_T_ee = {skill.object_T_ee[c]};
+              view.gripper = {skill.gripper[c]};
+              z = {z[c]};
+            }
+            auto adapt_settings = settings.adapt;
+            adapt_settings.seed = settings.seed * 131 + static_cast<std::uint64_t>(k);
+            adapt_settings.anchor_optimum = slot.grasp ? variants[i].optimum : 0;
+            const std::string key = std::to_string(k) + "|" + slot.object + "|" + slot.target + "|" +
+                                    (attachment ? pose_key(attachment->world_T_ee_grasp) : std::string("free")) + "|" +
+                                    std::to_string(adapt_settings.anchor_optimum);
+            auto cached = adapted_cache.find(key);
+            if (cached == adapted_cache.end())
+              cached = adapted_cache
+                           .emplace(key, adapt_skill(field, shapes.at(slot.object), view, z,
+                                                     library.queries.per_skill[static_cast<std::size_t>(k)], attachment,
+                                                     world_T_frame, adapt_settings))
+                           .first;
+            const AdaptedSkill& adapted = cached->second;
+            if (slot.grasp) grasp_optima[i] = adapted.anchor_optima;
+            targets = adapted.world_T_ee;
+            gripper = adapted.gripper;
+          }
+          plan.timings.adapt_s += seconds_since(t_adapt);
+
+          // 2. The transition to the first target.
+          const auto t_motion = Clock::now();
+          if (method.motion_planning) {
+            // NDF+ reaches its key frame directly: the planner must ignore the object it is about to touch.
+            const bool keyframe = method.adaptation == Adaptation::kKeyFrame;
+            if (keyframe && slot.grasp) scene.remove(slot.object);
+            if (keyframe && !slot.grasp) scene.remove(slot.target);
+            auto rrt = settings.rrt;
+            rrt.seed = settings.seed * 977 + i;
+            auto goals = settings.goals;
+            goals.seed = settings.seed * 389 + i;
+            // Right after a release the fingers still touch the object they let go: the next motion may start in
+            // contact with it (hand and finger links only), and the object is an obstacle again once it has left.
+            const std::string released = sim.just_released;
+            if (!released.empty() && scene.contains(released)) {
+              scene.allow_contact(released, settings.hand_link);
+              for (int l : settings.finger_links) scene.allow_contact(released, l);
+            }
+            // Goal configurations from which the whole skill can be tracked come first: an IK solution of the skill's
+            // first pose near a joint limit reaches that pose but cannot follow the skill (3 of 10 cabinet insertions
+            // failed tracking so). Without a valid goal, plan_to_pose says why.
+            motion::PlanResult<Configuration> r;
             const se3::Pose half_turn = se3::make_pose(
                 Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
-            std::vector<se3::Pose> turned;
-            for (const auto& T : targets) turned.push_back(T * half_turn);
-            const auto turned_samples =
-                motion::sample_goal_configurations(scene.robot(), scene, turned.front(), sim.q, goals);
-            std::vector<Configuration> turned_trackable;
-            for (const auto& g : turned_samples.goals)
-              if (can_track(g, turned)) turned_trackable.push_back(g);
-            if (!turned_trackable.empty()) {
-              plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (IK cannot "
-                                 "follow the skill the other way)");
-              targets = std::move(turned);
-              trackable = std::move(turned_trackable);
-              samples = turned_samples;
+            if (slot.grasp) sim.grasp_roll = se3::Pose::Identity();
+            const int roll = slot.grasp ? variants[i].roll : -1;
+            if (roll == 1) {  // a retry with the hand turned (see GraspVariant)
+              for (auto& T : targets) T = T * half_turn;
               sim.grasp_roll = half_turn;
+              plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (retry)");
             }
-          }
-          if (samples.goals.empty() || !scene.valid(sim.q)) {
-            r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
-          } else {
-            r = motion::rrt_connect(scene.robot(), scene, sim.q,
-                                    std::span<const Configuration>(trackable.empty() ? untrackable : trackable), rrt);
-          }
-          if (!released.empty() && scene.contains(released)) {
-            scene.allow_contact(released, settings.hand_link, false);
-            for (int l : settings.finger_links) scene.allow_contact(released, l, false);
-            // The planned path must not sweep through the released object after its first few centimetres.
-            sim.just_released.clear();
-          }
-          if (r.status == motion::PlanStatus::kInvalidGoal) {
-            // Say what the goal touches: IK without the collision filter, then the scene's first contact.
-            auto ik = settings.goals.ik;
-            ik.seed = settings.seed + 7;
-            const auto any = robot::solve_ik(robot, targets.front(), ik, sim.q);
-            if (any.solved())
-              if (const auto contact = scene.first_contact(any.q)) r.message += "; e.g. " + contact->describe();
-          }
-          if (keyframe && slot.grasp) scene.add_cloud(slot.object, observation.clouds.at(slot.object), settings.cloud_radius);
-          if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
-            scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
-          if (!r.solved()) {
-            failure = "motion planning to the start of " + skill.name + " failed: " + motion::to_string(r.status) +
-                      (r.message.empty() ? "" : " (" + r.message + ")");
+            auto samples = motion::sample_goal_configurations(scene.robot(), scene, targets.front(), sim.q, goals);
+            std::vector<Configuration> trackable, untrackable;
+            for (const auto& g : samples.goals) (can_track(g, targets) ? trackable : untrackable).push_back(g);
+            if (roll < 0 && trackable.empty() && slot.grasp && settings.use_hand_symmetry && scene.valid(sim.q)) {
+              std::vector<se3::Pose> turned;
+              for (const auto& T : targets) turned.push_back(T * half_turn);
+              const auto turned_samples =
+                  motion::sample_goal_configurations(scene.robot(), scene, turned.front(), sim.q, goals);
+              std::vector<Configuration> turned_trackable;
+              for (const auto& g : turned_samples.goals)
+                if (can_track(g, turned)) turned_trackable.push_back(g);
+              if (!turned_trackable.empty()) {
+                plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (IK cannot "
+                                   "follow the skill the other way)");
+                targets = std::move(turned);
+                trackable = std::move(turned_trackable);
+                samples = turned_samples;
+                sim.grasp_roll = half_turn;
+              }
+            }
+            if (slot.grasp) executed_roll[i] = sim.grasp_roll.isApprox(se3::Pose::Identity()) ? 0 : 1;
+            if (samples.goals.empty() || !scene.valid(sim.q)) {
+              r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
+            } else {
+              r = motion::rrt_connect(scene.robot(), scene, sim.q,
+                                      std::span<const Configuration>(trackable.empty() ? untrackable : trackable), rrt);
+            }
+            if (!released.empty() && scene.contains(released)) {
+              scene.allow_contact(released, settings.hand_link, false);
+              for (int l : settings.finger_links) scene.allow_contact(released, l, false);
+              // The planned path must not sweep through the released object after its first few centimetres.
+              sim.just_released.clear();
+            }
+            if (r.status == motion::PlanStatus::kInvalidGoal) {
+              // Say what the goal touches: IK without the collision filter, then the scene's first contact.
+              auto ik = settings.goals.ik;
+              ik.seed = settings.seed + 7;
+              const auto any = robot::solve_ik(robot, targets.front(), ik, sim.q);
+              if (any.solved())
+                if (const auto contact = scene.first_contact(any.q)) r.message += "; e.g. " + contact->describe();
+            }
+            if (keyframe && slot.grasp) scene.add_cloud(slot.object, observation.clouds.at(slot.object), settings.cloud_radius);
+            if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
+              scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
+            if (!r.solved()) {
+              failure = "motion planning to the start of " + skill.name + " failed: " + motion::to_string(r.status) +
+                        (r.message.empty() ? "" : " (" + r.message + ")");
+            } else {
+              Segment seg;
+              seg.kind = Segment::Kind::kMotion;
+              seg.path.assign(r.path.begin() + 1, r.path.end());
+              plan.log.push_back("  motion to " + skill.name + ": " + std::to_string(r.path.size()) + " waypoints, " +
+                                 std::to_string(1e3 * r.stats.total_time_s) + " ms, start " +
+                                 std::to_string(se3::distance(robot.tool_pose(r.path.front()), targets.front()).translation) +
+                                 " m and end " +
+                                 std::to_string(se3::distance(robot.tool_pose(r.path.back()), targets.front()).translation) +
+                                 " m from the skill's first pose");
+              seg.skill = skill.name;
+              seg.object = slot.object;
+              sim.q = seg.path.back();
+              sim.segments.push_back(std::move(seg));
+            }
           } else {
             Segment seg;
-            seg.kind = Segment::Kind::kMotion;
-            seg.path.assign(r.path.begin() + 1, r.path.end());
-            plan.log.push_back("  motion to " + skill.name + ": " + std::to_string(r.path.size()) + " waypoints, " +
-                               std::to_string(1e3 * r.stats.total_time_s) + " ms, start " +
-                               std::to_string(se3::distance(robot.tool_pose(r.path.front()), targets.front()).translation) +
-                               " m and end " +
-                               std::to_string(se3::distance(robot.tool_pose(r.path.back()), targets.front()).translation) +
-                               " m from the skill's first pose");
+            seg.kind = Segment::Kind::kInterpolation;
+            seg.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), targets.front(), settings.interpolation_steps);
             seg.skill = skill.name;
             seg.object = slot.object;
-            sim.q = seg.path.back();
-            sim.segments.push_back(std::move(seg));
+            if (track(seg.hand_targets, seg.kind, skill.name, seg.path)) {
+              sim.q = seg.path.back();
+              sim.segments.push_back(std::move(seg));
+            }
           }
-        } else {
+          plan.timings.motion_s += seconds_since(t_motion);
+          if (!failure.empty()) break;
+
+          // 3. Track the skill, splitting it at gripper events.
+          const auto t_track = Clock::now();
           Segment seg;
-          seg.kind = Segment::Kind::kInterpolation;
-          seg.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), targets.front(), settings.interpolation_steps);
+          seg.kind = Segment::Kind::kSkill;
           seg.skill = skill.name;
           seg.object = slot.object;
-          if (track(seg.hand_targets, seg.kind, skill.name, seg.path)) {
-            sim.q = seg.path.back();
-            sim.segments.push_back(std::move(seg));
-          }
-        }
-        plan.timings.motion_s += seconds_since(t_motion);
-        if (!failure.empty()) break;
-
-        // 3. Track the skill, splitting it at gripper events.
-        const auto t_track = Clock::now();
-        Segment seg;
-        seg.kind = Segment::Kind::kSkill;
-        seg.skill = skill.name;
-        seg.object = slot.object;
-        double previous_gripper = gripper.front();
-        std::vector<int> hand_links = settings.finger_links;
-        hand_links.push_back(settings.hand_link);
-        auto allow_hand = [&](const std::string& object, bool allowed) {
-          if (!scene.contains(object) || scene.holds(object)) return;  // a held cloud keeps its own allowances
-          for (int l : hand_links) scene.allow_contact(object, l, allowed);
-        };
-        std::vector<std::string> allowed_objects;
-        if (slot.grasp) allowed_objects.push_back(slot.object);
-        for (const auto& o : allowed_objects) allow_hand(o, true);
-        // The step at which a placement lets go (computed once, not per tracked step).
-        const std::optional<std::size_t> release_step =
-            !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
-        for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
-          // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
-          const std::vector<se3::Pose> sub =
-              t > 0 ? detail_policy::tracking_substeps(targets[t - 1], targets[t]) : std::vector<se3::Pose>{targets[t]};
-          std::vector<Configuration> one;
-          if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
-          if (settings.check_skill_collisions) {
-            const bool near_release = release_step && sim.held && t <= *release_step &&
-                                      t + static_cast<std::size_t>(std::max(settings.release_contact_steps, 0)) >=
-                                          *release_step &&
-                                      scene.contains(slot.target) && observation.clouds.count(slot.target) > 0;
-            if (near_release) scene.remove(slot.target);
-            for (const auto& q : one)
-              if (const auto contact = scene.first_contact(q)) {
-                failure = "skill " + skill.name + " collides with the observed scene at step " + std::to_string(t) +
-                          ": " + contact->describe();
-                break;
+          double previous_gripper = gripper.front();
+          std::vector<int> hand_links = settings.finger_links;
+          hand_links.push_back(settings.hand_link);
+          auto allow_hand = [&](const std::string& object, bool allowed) {
+            if (!scene.contains(object) || scene.holds(object)) return;  // a held cloud keeps its own allowances
+            for (int l : hand_links) scene.allow_contact(object, l, allowed);
+          };
+          std::vector<std::string> allowed_objects;
+          if (slot.grasp) allowed_objects.push_back(slot.object);
+          for (const auto& o : allowed_objects) allow_hand(o, true);
+          // The step at which a placement lets go (computed once, not per tracked step).
+          const std::optional<std::size_t> release_step =
+              !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
+          for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
+            // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
+            const std::vector<se3::Pose> sub =
+                t > 0 ? detail_policy::tracking_substeps(targets[t - 1], targets[t]) : std::vector<se3::Pose>{targets[t]};
+            std::vector<Configuration> one;
+            if (!track(sub, Segment::Kind::kSkill, skill.name, one, t)) break;
+            if (settings.check_skill_collisions) {
+              const bool near_release = release_step && sim.held && t <= *release_step &&
+                                        t + static_cast<std::size_t>(std::max(settings.release_contact_steps, 0)) >=
+                                            *release_step &&
+                                        scene.contains(slot.target) && observation.clouds.count(slot.target) > 0;
+              if (near_release) scene.remove(slot.target);
+              for (const auto& q : one)
+                if (const auto contact = scene.first_contact(q)) {
+                  failure = "skill " + skill.name + " collides with the observed scene at step " + std::to_string(t) +
+                            ": " + contact->describe();
+                  break;
+                }
+              if (near_release) scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
+              if (!failure.empty()) break;
+            }
+            sim.q = one.back();
+            for (const auto& q : one) seg.path.push_back(q);
+            seg.hand_targets.push_back(targets[t]);
+            // Step t commands "at pose t, gripper g_t": the fingers move once the hand is there.
+            if (std::abs(gripper[t] - previous_gripper) > 0.5) {
+              gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true, skill.object_T_ee[t]);
+              previous_gripper = gripper[t];
+              if (gripper[t] >= 0.5) {  // released: the fingers leave it from contact
+                allow_hand(slot.object, true);
+                allowed_objects.push_back(slot.object);
               }
-            if (near_release) scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
-            if (!failure.empty()) break;
+            }
           }
-          sim.q = one.back();
-          for (const auto& q : one) seg.path.push_back(q);
-          seg.hand_targets.push_back(targets[t]);
-          // Step t commands "at pose t, gripper g_t": the fingers move once the hand is there.
-          if (std::abs(gripper[t] - previous_gripper) > 0.5) {
-            gripper_event(seg, gripper[t] < 0.5, skill.name, slot.object, true, skill.object_T_ee[t]);
-            previous_gripper = gripper[t];
-            if (gripper[t] >= 0.5) {  // released: the fingers leave it from contact
-              allow_hand(slot.object, true);
-              allowed_objects.push_back(slot.object);
+          // A key-frame skill ends at its contact pose: the gripper event happens there.
+          if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
+            gripper_event(seg, slot.grasp, skill.name, slot.object, false, skill.object_T_ee[anchor_index(skill)]);
+          if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
+          if (failure.empty() && !slot.grasp && !sim.held && settings.post_release_retreat > 0.0) {
+            Segment retreat;
+            retreat.kind = Segment::Kind::kInterpolation;
+            const se3::Pose from = robot.tool_pose(sim.q);
+            se3::Pose back = from;
+            back.translation() -= settings.post_release_retreat * from.linear().col(2);
+            retreat.hand_targets = detail_policy::straight_line(from, back, settings.lift_steps);
+            retreat.skill = "retreat";
+            retreat.object = slot.object;
+            if (track(retreat.hand_targets, retreat.kind, "the retreat", retreat.path)) {
+              sim.q = retreat.path.back();
+              sim.segments.push_back(std::move(retreat));
+            }
+          }
+          for (const auto& o : allowed_objects) allow_hand(o, false);
+          plan.timings.adapt_s += seconds_since(t_track);
+          // After a grasp: lift straight up off the support (the object is held now; features relative to the
+          // object cannot express a lift), and for a pick without a target, on to the lift height.
+          const bool last_of_object = i + 1 == chosen.size() || skeleton[i + 1].object != slot.object;
+          if (failure.empty() && slot.grasp && sim.held) {
+            Segment lift;
+            lift.kind = Segment::Kind::kInterpolation;
+            se3::Pose up = robot.tool_pose(sim.q);
+            up.translation().z() += last_of_object ? settings.lift_height : settings.post_grasp_lift;
+            lift.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), up, settings.lift_steps);
+            lift.skill = "lift";
+            lift.object = slot.object;
+            if (track(lift.hand_targets, lift.kind, "the lift", lift.path)) {
+              sim.q = lift.path.back();
+              sim.segments.push_back(std::move(lift));
             }
           }
         }
-        // A key-frame skill ends at its contact pose: the gripper event happens there.
-        if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
-          gripper_event(seg, slot.grasp, skill.name, slot.object, false, skill.object_T_ee[anchor_index(skill)]);
-        if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
-        if (failure.empty() && !slot.grasp && !sim.held && settings.post_release_retreat > 0.0) {
-          Segment retreat;
-          retreat.kind = Segment::Kind::kInterpolation;
-          const se3::Pose from = robot.tool_pose(sim.q);
-          se3::Pose back = from;
-          back.translation() -= settings.post_release_retreat * from.linear().col(2);
-          retreat.hand_targets = detail_policy::straight_line(from, back, settings.lift_steps);
-          retreat.skill = "retreat";
-          retreat.object = slot.object;
-          if (track(retreat.hand_targets, retreat.kind, "the retreat", retreat.path)) {
-            sim.q = retreat.path.back();
-            sim.segments.push_back(std::move(retreat));
-          }
-        }
-        for (const auto& o : allowed_objects) allow_hand(o, false);
-        plan.timings.adapt_s += seconds_since(t_track);
-        // After a grasp: lift straight up off the support (the object is held now; features relative to the
-        // object cannot express a lift), and for a pick without a target, on to the lift height.
-        const bool last_of_object = i + 1 == chosen.size() || skeleton[i + 1].object != slot.object;
-        if (failure.empty() && slot.grasp && sim.held) {
-          Segment lift;
-          lift.kind = Segment::Kind::kInterpolation;
-          se3::Pose up = robot.tool_pose(sim.q);
-          up.translation().z() += last_of_object ? settings.lift_height : settings.post_grasp_lift;
-          lift.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), up, settings.lift_steps);
-          lift.skill = "lift";
-          lift.object = slot.object;
-          if (track(lift.hand_targets, lift.kind, "the lift", lift.path)) {
-            sim.q = lift.path.back();
-            sim.segments.push_back(std::move(lift));
-          }
-        }
-      }
 
-      if (failure.empty()) {
-        plan.success = true;
-        plan.segments = std::move(sim.segments);
-        plan.skill_cost = cost;
-        for (const auto* s : chosen) plan.chosen_skills.push_back(s->name);
-        plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " is feasible");
-        plan.timings.total_s = seconds_since(t_begin);
-        return plan;
+        if (failure.empty()) {
+          plan.success = true;
+          plan.segments = std::move(sim.segments);
+          plan.skill_cost = cost;
+          for (const auto* s : chosen) plan.chosen_skills.push_back(s->name);
+          plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " is feasible");
+          plan.timings.total_s = seconds_since(t_begin);
+          return plan;
+        }
+        plan.failure = failure;
+        plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " failed: " + failure);
+        // The grasp to vary: the last grasp of the failed slot's object up to the failed slot.
+        std::optional<std::size_t> varied;
+        for (std::size_t j = 0; j <= failed_slot && j < skeleton.size(); ++j)
+          if (skeleton[j].grasp && skeleton[j].object == skeleton[failed_slot].object) varied = j;
+        if (!varied || !method.replan_on_failure || retry >= settings.max_grasp_retries) break;
+        GraspVariant& v = variants[*varied];
+        const bool adapts = method.adaptation != Adaptation::kRigid;
+        if (failed_slot > *varied && v.roll < 0 && method.motion_planning && settings.use_hand_symmetry) {
+          v.roll = 1 - executed_roll[*varied];
+        } else if (adapts && v.optimum + 1 < grasp_optima[*varied]) {
+          ++v.optimum;
+          v.roll = -1;
+        } else {
+          break;
+        }
+        ++plan.grasp_retries;
+        plan.log.push_back("  retrying plan " + std::to_string(plan.plans_tried) + " with " + skeleton[*varied].object +
+                           " held " + (v.roll == 1 ? "with the hand turned" : v.roll == 0 ? "with the hand as adapted" : "as IK allows") +
+                           ", grasp optimum " + std::to_string(v.optimum + 1) + " of " + std::to_string(grasp_optima[*varied]));
       }
-      plan.failure = failure;
-      plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " failed: " + failure);
       if (!method.replan_on_failure) break;
     }
     if (!method.replan_on_failure) break;
