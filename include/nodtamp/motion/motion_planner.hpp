@@ -8,6 +8,7 @@
 
 #include <cstdio>
 #include <Eigen/Core>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -67,15 +68,17 @@ GoalSamples<typename R::Configuration> sample_goal_configurations(const R& robot
   return out;
 }
 
-/// Plans from start to a tool pose: samples goal configurations, then RRT-Connect to all of them. When no valid
-/// goal configuration is found the status is kInvalidGoal and the message carries IK's reason.
+/// plan_to_pose with its goal samples already drawn (sample_goal_configurations for world_T_tool): the same checks
+/// and messages without sampling again. RRT-Connect plans to `goals` (e.g. the samples a caller prefers), or to all
+/// samples when `goals` is empty. Without samples the status is kInvalidGoal and the message carries IK's reason.
 template <robot::Robot R, collision::ValidityChecker C>
   requires std::same_as<typename R::Configuration, typename C::Configuration>
-PlanResult<typename R::Configuration> plan_to_pose(const R& robot, const C& checker,
-                                                   const typename R::Configuration& start,
-                                                   const se3::Pose& world_T_tool,
-                                                   const RrtConnectSettings& settings = {},
-                                                   const GoalSamplingSettings& goal_settings = {}) {
+PlanResult<typename R::Configuration> plan_to_sampled_goals(const R& robot, const C& checker,
+                                                            const typename R::Configuration& start,
+                                                            const se3::Pose& world_T_tool,
+                                                            const GoalSamples<typename R::Configuration>& samples,
+                                                            std::span<const typename R::Configuration> goals = {},
+                                                            const RrtConnectSettings& settings = {}) {
   using Configuration = typename R::Configuration;
   if (start.size() != robot.dof()) detail::fail("plan_to_pose start " + detail_rrt::limits_violation(robot, start));
   if (auto why = detail_rrt::limits_violation(robot, start); !why.empty()) {
@@ -90,7 +93,6 @@ PlanResult<typename R::Configuration> plan_to_pose(const R& robot, const C& chec
     r.message = "start: " + detail_rrt::reason(checker, start);
     return r;
   }
-  const auto samples = sample_goal_configurations(robot, checker, world_T_tool, start, goal_settings);
   if (samples.goals.empty()) {
     PlanResult<Configuration> r;
     r.status = PlanStatus::kInvalidGoal;
@@ -101,7 +103,25 @@ PlanResult<typename R::Configuration> plan_to_pose(const R& robot, const C& chec
                 std::to_string(samples.ik_calls) + " IK calls (" + samples.message + ")";
     return r;
   }
-  return rrt_connect(robot, checker, start, std::span<const Configuration>(samples.goals), settings);
+  return rrt_connect(robot, checker, start,
+                     goals.empty() ? std::span<const Configuration>(samples.goals) : goals, settings);
+}
+
+/// Plans from start to a tool pose: samples goal configurations, then RRT-Connect to all of them. When no valid
+/// goal configuration is found the status is kInvalidGoal and the message carries IK's reason.
+template <robot::Robot R, collision::ValidityChecker C>
+  requires std::same_as<typename R::Configuration, typename C::Configuration>
+PlanResult<typename R::Configuration> plan_to_pose(const R& robot, const C& checker,
+                                                   const typename R::Configuration& start,
+                                                   const se3::Pose& world_T_tool,
+                                                   const RrtConnectSettings& settings = {},
+                                                   const GoalSamplingSettings& goal_settings = {}) {
+  if (start.size() != robot.dof()) detail::fail("plan_to_pose start " + detail_rrt::limits_violation(robot, start));
+  // An invalid start needs no goals: say so before sampling them.
+  if (!detail_rrt::limits_violation(robot, start).empty() || !checker.valid(start))
+    return plan_to_sampled_goals(robot, checker, start, world_T_tool, GoalSamples<typename R::Configuration>{}, {}, settings);
+  const auto samples = sample_goal_configurations(robot, checker, world_T_tool, start, goal_settings);
+  return plan_to_sampled_goals(robot, checker, start, world_T_tool, samples, {}, settings);
 }
 
 /// The facade for the policy layer: a scene (owned), planner settings, and the calls it needs.

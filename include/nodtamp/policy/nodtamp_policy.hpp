@@ -18,6 +18,7 @@
 /// - Ours: all of it.
 /// Thread safety: plan_task only reads its inputs; several plans may run in parallel on shared const inputs.
 
+#include <algorithm>
 #include <chrono>
 #include <map>
 #include <numbers>
@@ -339,6 +340,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         {.max_plans = std::max(1, settings.max_plans)});
     plan.timings.search_s += seconds_since(t_search);
 
+    // Skill prefixes (slots 0..f) of plans that failed at slot f at most, whatever grasp they retried: a later plan
+    // that starts with one fails the same way (simulation is deterministic given its skills) and is skipped.
+    std::vector<std::vector<int>> failed_prefixes;
     for (int attempt = 0; attempt < std::max(1, settings.max_plans); ++attempt) {
       std::vector<int> choice;
       double cost = 0.0;
@@ -365,6 +369,15 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       }
       plan.log.push_back("plan " + std::to_string(plan.plans_tried) + ": " + names + ", feature cost " +
                          std::to_string(cost));
+      const auto known_failure = std::find_if(failed_prefixes.begin(), failed_prefixes.end(), [&](const auto& prefix) {
+        return std::equal(prefix.begin(), prefix.end(), chosen_index.begin());
+      });
+      if (known_failure != failed_prefixes.end()) {
+        plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " skipped: its first " +
+                           std::to_string(known_failure->size()) + " skills failed in an earlier plan");
+        continue;
+      }
+      std::size_t last_failed_slot = 0;
 
       // Retries of this skill plan holding an object another way (beyond the paper): the grasp's hand turned half
       // a turn about its approach axis (a grasp reachable either way may leave the placement reachable only one way),
@@ -384,6 +397,14 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
         detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", se3::Pose::Identity(), {}};
         std::string failure;
+        // The object a failure ran into when a later slot of this plan moves it: another placement order, which moves
+        // it first, is the remedy, not another grasp.
+        std::string blocked_by;
+        auto note_blocker = [&](const collision::Contact& contact, std::size_t slot_index) {
+          if (contact.obstacle.empty()) return;
+          for (std::size_t j = slot_index + 1; j < skeleton.size(); ++j)
+            if (skeleton[j].object == contact.obstacle) blocked_by = contact.obstacle;
+        };
 
         auto track = [&](const std::vector<se3::Pose>& targets, typename Segment::Kind kind, const std::string& skill_name,
                          std::vector<Configuration>& out_path, std::size_t first_step = 0) -> bool {
@@ -539,7 +560,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             }
             // Goal configurations from which the whole skill can be tracked come first: an IK solution of the skill's
             // first pose near a joint limit reaches that pose but cannot follow the skill (3 of 10 cabinet insertions
-            // failed tracking so). Without a valid goal, plan_to_pose says why.
+            // failed tracking so). Without a valid goal, plan_to_sampled_goals says why.
             motion::PlanResult<Configuration> r;
             const se3::Pose half_turn = se3::make_pose(
                 Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
@@ -571,12 +592,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               }
             }
             if (slot.grasp) executed_roll[i] = sim.grasp_roll.isApprox(se3::Pose::Identity()) ? 0 : 1;
-            if (samples.goals.empty() || !scene.valid(sim.q)) {
-              r = motion::plan_to_pose(scene.robot(), scene, sim.q, targets.front(), rrt, goals);
-            } else {
-              r = motion::rrt_connect(scene.robot(), scene, sim.q,
-                                      std::span<const Configuration>(trackable.empty() ? untrackable : trackable), rrt);
-            }
+            r = motion::plan_to_sampled_goals(scene.robot(), scene, sim.q, targets.front(), samples,
+                                              std::span<const Configuration>(trackable.empty() ? untrackable : trackable), rrt);
             if (!released.empty() && scene.contains(released)) {
               scene.allow_contact(released, settings.hand_link, false);
               for (int l : settings.finger_links) scene.allow_contact(released, l, false);
@@ -589,7 +606,10 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               ik.seed = settings.seed + 7;
               const auto any = robot::solve_ik(robot, targets.front(), ik, sim.q);
               if (any.solved())
-                if (const auto contact = scene.first_contact(any.q)) r.message += "; e.g. " + contact->describe();
+                if (const auto contact = scene.first_contact(any.q)) {
+                  r.message += "; e.g. " + contact->describe();
+                  note_blocker(*contact, i);
+                }
             }
             if (keyframe && slot.grasp) scene.add_cloud(slot.object, observation.clouds.at(slot.object), settings.cloud_radius);
             if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
@@ -661,6 +681,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                 if (const auto contact = scene.first_contact(q)) {
                   failure = "skill " + skill.name + " collides with the observed scene at step " + std::to_string(t) +
                             ": " + contact->describe();
+                  note_blocker(*contact, i);
                   break;
                 }
               if (near_release) scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
@@ -728,10 +749,16 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         }
         plan.failure = failure;
         plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " failed: " + failure);
+        last_failed_slot = std::max(last_failed_slot, failed_slot);
         // The grasp to vary: the last grasp of the failed slot's object up to the failed slot.
         std::optional<std::size_t> varied;
         for (std::size_t j = 0; j <= failed_slot && j < skeleton.size(); ++j)
           if (skeleton[j].grasp && skeleton[j].object == skeleton[failed_slot].object) varied = j;
+        if (!blocked_by.empty()) {
+          plan.log.push_back("  plan " + std::to_string(plan.plans_tried) + " is blocked by '" + blocked_by +
+                             "', which it moves later: no grasp retries");
+          break;
+        }
         if (!varied || !method.replan_on_failure || retry >= settings.max_grasp_retries) break;
         GraspVariant& v = variants[*varied];
         const bool adapts = method.adaptation != Adaptation::kRigid;
@@ -748,6 +775,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                            " held " + (v.roll == 1 ? "with the hand turned" : v.roll == 0 ? "with the hand as adapted" : "as IK allows") +
                            ", grasp optimum " + std::to_string(v.optimum + 1) + " of " + std::to_string(grasp_optima[*varied]));
       }
+      if (method.skill_reasoning)
+        failed_prefixes.emplace_back(chosen_index.begin(), chosen_index.begin() + static_cast<std::ptrdiff_t>(last_failed_slot) + 1);
       if (!method.replan_on_failure) break;
     }
     if (!method.replan_on_failure) break;

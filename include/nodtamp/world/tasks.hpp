@@ -53,12 +53,13 @@ struct TaskSettings {
   /// above (bins) or from the front (cabinet) with the hand's yaw set by the grasp, and beyond ~0.7 m such poses
   /// leave the Panda's workspace for many yaws (measured: IK fails at 0.78 m, 0.2 m above the table).
   double max_fixture_reach = 0.70;
-  /// Cabinets stand only where the Panda can follow the cabinet demonstration's insertion of the drawn mug held by
-  /// its true handle grasp, the hand either way about its approach axis (cabinet_insertion_reachable): no method
-  /// can solve the others. Drawn without it, the insertion was out of reach on 17 of MugInsertion seeds 1000-1049 and
-  /// 12 of TableClearHard's: the hand points into the cabinet pitched down 0.35 rad, 10-17 cm above the table, and
-  /// where that direction runs nearly straight away from the base no configuration reaches it for any hand roll
-  /// (3 million random configurations came no closer than 13 mm on MugInsertion seed 1002).
+  /// The cabinet and the mug that goes into it are placed only where the Panda can grasp that mug by its true handle
+  /// grasp and insert it as the cabinet demonstration does (cabinet_insertion_reachable): no method can solve the
+  /// others. Drawn without it, grasp and insertion were out of reach on 19 of MugInsertion seeds 1000-1049 and 14 of
+  /// TableClearHard's (the insertion alone on 17 and 12): the hand points into the cabinet pitched down 0.35 rad,
+  /// 10-17 cm above the table, and where that direction runs nearly straight away from the base no configuration
+  /// reaches it for any hand roll (3 million random configurations came no closer than 13 mm on MugInsertion seed
+  /// 1002).
   bool require_reachable_insertion = true;
   /// Which nine test mugs the tasks draw from: set 0 is the reference test mugs 1..9; set s > 0 is mugs
   /// 9 s + 1 .. 9 s + 9 of the same family (reference_mug(i) draws sample_mug_parameters(i)), never seen in testing.
@@ -74,38 +75,43 @@ struct Task {
   TaskSettings settings;
 };
 
-/// Whether the Panda (base at the world origin) can follow the cabinet demonstration's insertion of mug `m` into
-/// `cabinet`, transferred with ground truth: the hand at the true handle grasp (handle_grasp_mug_T_tool), the mug
-/// moved from the front of the opening to its release pose (script_demonstration's front_mug -> inside_mug), IK
-/// tracked in 1 cm steps from a solved start, with the hand as demonstrated or turned half a turn about its
-/// approach axis. A check of the world, for task generation; the planner never uses it.
-inline bool cabinet_insertion_reachable(const MugParameters& m, const Body& cabinet) {
+/// Whether the Panda (base at the world origin) can do what the cabinet demonstration does with `mug` (a body with
+/// mug parameters) and `cabinet`, transferred with ground truth: approach and close on the true handle grasp
+/// (handle_grasp_mug_T_tool; script_demonstration's pregrasp -> grasp), then insert the mug from the front of the
+/// opening to its release pose (front_mug -> inside_mug), IK tracked in 1 cm steps from a solved start, with the
+/// hand as demonstrated or turned half a turn about its approach axis (the same turn for both: the hand holds the
+/// mug the way it grasped it). A check of the world, for task generation; the planner never uses it.
+inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet) {
+  if (!mug.mug) detail::fail("cabinet_insertion_reachable: body '" + mug.name + "' is not a mug");
+  const MugParameters& m = *mug.mug;
   const robot::PandaArm arm;
   const double shelf = cabinet.interior.lo.z();
   const double r = std::max(m.bottom_radius, m.top_radius);
   const se3::Pose mug_T_tool = handle_grasp_mug_T_tool(m);
+  const se3::Pose grasp = mug.world_T_body * mug_T_tool;
+  const se3::Pose pregrasp = translated(grasp, -0.08 * grasp.linear().col(2));
   const se3::Pose front = cabinet.world_T_body * upright_pose(-(r + 0.05), 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi) * mug_T_tool;
   const se3::Pose inside = cabinet.world_T_body * upright_pose(r + 0.015, 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi) * mug_T_tool;
-  std::vector<se3::Pose> path = line(front, inside, 0.01, 0.1);
-  path.insert(path.begin(), front);
   const se3::Pose half_turn =
       se3::make_pose(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
-  for (const se3::Pose& roll : {se3::Pose::Identity(), half_turn}) {
+  auto trackable = [&](const se3::Pose& from, const se3::Pose& to, const se3::Pose& roll) {
     robot::IkSettings first;
     first.max_restarts = 60;
     first.time_limit_s = 0.5;
     first.seed = 11;
-    auto q = robot::solve_ik(arm, path.front() * roll, first);
-    bool ok = q.solved();
+    auto q = robot::solve_ik(arm, from * roll, first);
+    if (!q.solved()) return false;
     robot::IkSettings next = first;
     next.max_restarts = 1;
-    for (std::size_t i = 1; ok && i < path.size(); ++i) {
-      const auto step = robot::solve_ik(arm, path[i] * roll, next, q.q);
-      ok = step.solved() && (step.q - q.q).cwiseAbs().maxCoeff() < 0.35;
+    for (const se3::Pose& T : line(from, to, 0.01, 0.1)) {
+      const auto step = robot::solve_ik(arm, T * roll, next, q.q);
+      if (!step.solved() || (step.q - q.q).cwiseAbs().maxCoeff() > 0.35) return false;
       q = step;
     }
-    if (ok) return true;
-  }
+    return true;
+  };
+  for (const se3::Pose& roll : {se3::Pose::Identity(), half_turn})
+    if (trackable(pregrasp, grasp, roll) && trackable(front, inside, roll)) return true;
   return false;
 }
 
@@ -169,8 +175,7 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         // c is the footprint centre; the cabinet frame sits at the front face, half a depth towards the robot.
         const Eigen::Vector2d dir(std::cos(yaw), std::sin(yaw));
         const Eigen::Vector2d front = c - 0.5 * (cp.depth + cp.wall_thickness) * dir;
-        const Body& cabinet_body = t.scene.world.add(make_cabinet("cabinet", cp, upright_pose(front.x(), front.y(), 0.0, yaw)));
-        if (settings.require_reachable_insertion && !cabinet_insertion_reachable(m, cabinet_body)) throw detail_task::Retry{};
+        t.scene.world.add(make_cabinet("cabinet", cp, upright_pose(front.x(), front.y(), 0.0, yaw)));
       }
       const BinParameters bp;
       for (int i = 0; i < n_bins; ++i) {
@@ -194,6 +199,9 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         Body& b = t.scene.world.add(make_mug(mug_names[static_cast<std::size_t>(i)], m, upright_pose(c.x(), c.y(), 0.0, yaw)));
         b.support = "table";
       }
+      if (cabinet && settings.require_reachable_insertion &&
+          !cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet")))
+        throw detail_task::Retry{};
 
       break;
     } catch (const detail_task::Retry&) {
