@@ -227,6 +227,22 @@ class AnalyticField {
     return w;
   }
 
+  /// Weights that favour local geometry: min(1, 0.5 / h) for a level of bandwidth h (the two finest levels 1, the
+  /// coarsest 0.25 by default), and the coarsest level's weight for r. For the fine stage of a grasp: with every row
+  /// at 1 the global rows pulled a grasp to where the demonstration's sat relative to the whole mug, 3-4 cm off a
+  /// tall mug's handle (correct best optimum on 30 of 40 MugInsertion seeds against 25 with all ones).
+  Eigen::VectorXd local_feature_weights() const {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(feature_dim());
+    double coarsest = 1.0;
+    for (std::size_t k = 0; k < settings_.levels.size(); ++k) {
+      const double wk = std::min(1.0, 0.5 / settings_.levels[k].bandwidth);
+      w.segment<kFeaturesPerLevel>(static_cast<Eigen::Index>(k) * kFeaturesPerLevel).setConstant(wk);
+      if (k + 1 == settings_.levels.size()) coarsest = wk;
+    }
+    w(feature_dim() - 1) = coarsest;
+    return w;
+  }
+
   /// D x 3M Jacobians of the most recent forward: columns 3i..3i+2 are d f(x_i) / d x_i.
   const Eigen::MatrixXd& jacobian(const Workspace& workspace) const { return workspace.jacobian; }
 

@@ -103,6 +103,9 @@ struct OptimizeSettings {
   // coarse, global rows there lets local geometry (a handle, a rim) pin the pose down once the coarse stage has
   // found the basin.
   Eigen::VectorXd fine_feature_weights;
+  // With fine_feature_weights empty: the field's local_feature_weights() in the fine stage, if it has one (fields
+  // without it keep all ones).
+  bool use_local_feature_weights = false;
   double step_tolerance = 1e-6;   // converged when |xi| (m and rad) falls below this (1 um, 1 urad)
   double cost_tolerance = 1e-10;  // ... or the relative cost decrease does
   double time_limit_s = 1.0;
@@ -377,6 +380,9 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     detail::fail("optimize: coarse_feature_weights must be " + std::to_string(dim) +
                  " finite non-negative values, not all zero");
   Eigen::VectorXd fine_weight = ones;
+  if constexpr (requires { { field.local_feature_weights() } -> std::convertible_to<Eigen::VectorXd>; }) {
+    if (settings.use_local_feature_weights) fine_weight = field.local_feature_weights();
+  }
   if (settings.fine_feature_weights.size() > 0) fine_weight = settings.fine_feature_weights;
   if (fine_weight.size() != dim || !fine_weight.allFinite() || (fine_weight.array() < 0.0).any() ||
       !(fine_weight.sum() > 0.0))

@@ -90,6 +90,7 @@ struct AdaptSettings {
     s.num_starts = 30;
     s.refine_starts = 30;
     s.refine_separation = 0.004;
+    s.use_local_feature_weights = true;  // a grasp is about local geometry (AnalyticField::local_feature_weights)
     return s;
   }();
   optimize::OptimizeSettings next_steps = [] {

@@ -496,6 +496,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             if (slot.grasp) {
               // NDF-ESTIMATE of the object pose, then the demonstrated poses rigidly: T_obj_now T_obj_src^-1 T_src[t].
               auto s = settings.adapt.first_step;
+              s.use_local_feature_weights = false;  // a whole-object pose estimate, not a grasp
               s.seed = settings.seed + 101 * i;
               if (settings.adapt.upright_objects)
                 s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), skill.world_T_object_demo.linear()};

@@ -55,8 +55,8 @@ struct TaskSettings {
   double max_fixture_reach = 0.70;
   /// The cabinet and the mug that goes into it are placed only where the Panda can grasp that mug by its true handle
   /// grasp and insert it as the cabinet demonstration does (cabinet_insertion_reachable): no method can solve the
-  /// others. Drawn without it, grasp and insertion were out of reach on 19 of MugInsertion seeds 1000-1049 and 14 of
-  /// TableClearHard's (the insertion alone on 17 and 12): the hand points into the cabinet pitched down 0.35 rad,
+  /// others. Drawn without it, grasp and insertion were out of reach on 22 of MugInsertion seeds 1000-1049 and 15 of
+  /// TableClearHard's (IK for the insertion alone on 17 and 12): the hand points into the cabinet pitched down 0.35 rad,
   /// 10-17 cm above the table, and where that direction runs nearly straight away from the base no configuration
   /// reaches it for any hand roll (3 million random configurations came no closer than 13 mm on MugInsertion seed
   /// 1002).
@@ -76,15 +76,25 @@ struct Task {
 };
 
 /// Whether the Panda (base at the world origin) can do what the cabinet demonstration does with `mug` (a body with
-/// mug parameters) and `cabinet`, transferred with ground truth: approach and close on the true handle grasp
-/// (handle_grasp_mug_T_tool; script_demonstration's pregrasp -> grasp), then insert the mug from the front of the
-/// opening to its release pose (front_mug -> inside_mug), IK tracked in 1 cm steps from a solved start, with the
-/// hand as demonstrated or turned half a turn about its approach axis (the same turn for both: the hand holds the
-/// mug the way it grasped it). A check of the world, for task generation; the planner never uses it.
-inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet) {
+/// mug parameters) and `cabinet` on `table`, transferred with ground truth: approach and close on the true handle
+/// grasp (handle_grasp_mug_T_tool; script_demonstration's pregrasp -> grasp, fingers open), then insert the mug from
+/// the front of the opening to its release pose (front_mug -> inside_mug, fingers on the handle), IK tracked in 1 cm
+/// steps from a solved start, with the hand as demonstrated or turned half a turn about its approach axis (the same
+/// turn for both: the hand holds the mug the way it grasped it). Every configuration is checked by the executor's
+/// collision model against the table, the cabinet and the mug (the arm, hand and fingers; the arm against itself);
+/// the held mug against the cabinet is the demonstration's own clearance. Other objects are left out: a plan can
+/// move them first. A check of the world, for task generation; the planner never uses it.
+inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet, const Body& table) {
   if (!mug.mug) detail::fail("cabinet_insertion_reachable: body '" + mug.name + "' is not a mug");
   const MugParameters& m = *mug.mug;
   const robot::PandaArm arm;
+  World with_mug, without_mug;
+  without_mug.add(table);
+  without_mug.add(cabinet);
+  with_mug = without_mug;
+  with_mug.add(mug);
+  const Executor grasping(with_mug, arm, robot::PandaArm::ready());
+  const Executor inserting(without_mug, arm, robot::PandaArm::ready());
   const double shelf = cabinet.interior.lo.z();
   const double r = std::max(m.bottom_radius, m.top_radius);
   const se3::Pose mug_T_tool = handle_grasp_mug_T_tool(m);
@@ -94,24 +104,28 @@ inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet) {
   const se3::Pose inside = cabinet.world_T_body * upright_pose(r + 0.015, 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi) * mug_T_tool;
   const se3::Pose half_turn =
       se3::make_pose(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
-  auto trackable = [&](const se3::Pose& from, const se3::Pose& to, const se3::Pose& roll) {
+  auto trackable = [&](const se3::Pose& from, const se3::Pose& to, const se3::Pose& roll, const Executor& checker,
+                       double opening) {
     robot::IkSettings first;
     first.max_restarts = 60;
     first.time_limit_s = 0.5;
     first.seed = 11;
-    auto q = robot::solve_ik(arm, from * roll, first);
+    auto q = robot::solve_ik(arm, from * roll, first, std::nullopt,
+                             [&](const robot::PandaArm::Configuration& c) { return !checker.first_collision(c, opening); });
     if (!q.solved()) return false;
     robot::IkSettings next = first;
     next.max_restarts = 1;
     for (const se3::Pose& T : line(from, to, 0.01, 0.1)) {
       const auto step = robot::solve_ik(arm, T * roll, next, q.q);
-      if (!step.solved() || (step.q - q.q).cwiseAbs().maxCoeff() > 0.35) return false;
+      if (!step.solved() || (step.q - q.q).cwiseAbs().maxCoeff() > 0.35 || checker.first_collision(step.q, opening))
+        return false;
       q = step;
     }
     return true;
   };
+  const double open = robot::PandaArm::kMaxFingerOpening, on_handle = 2.0 * m.handle_thickness;
   for (const se3::Pose& roll : {se3::Pose::Identity(), half_turn})
-    if (trackable(pregrasp, grasp, roll) && trackable(front, inside, roll)) return true;
+    if (trackable(pregrasp, grasp, roll, grasping, open) && trackable(front, inside, roll, inserting, on_handle)) return true;
   return false;
 }
 
@@ -200,7 +214,8 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         b.support = "table";
       }
       if (cabinet && settings.require_reachable_insertion &&
-          !cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet")))
+          !cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet"),
+                                       t.scene.world.body("table")))
         throw detail_task::Retry{};
 
       break;
