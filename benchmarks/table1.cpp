@@ -73,6 +73,7 @@ struct Options {
   int views = 4;
   std::uint64_t mug_set = 0;  ///< world::TaskSettings::mug_set: 0 = test mugs 1..9, s > 0 = mugs 9s+1..9s+9
   double noise = 0.001;
+  int grasp_retries = policy::PolicySettings{}.max_grasp_retries;  ///< PolicySettings::max_grasp_retries
   std::string csv;
   bool quiet = false;
   double min_success_rate = -1.0;  ///< exit 3 when any cell falls below it (for the CI-sized run)
@@ -80,7 +81,7 @@ struct Options {
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--csv PATH] [--demos DIR] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -103,6 +104,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--views") o.views = std::stoi(value());
       else if (a == "--mug-set") o.mug_set = std::stoull(value());
       else if (a == "--noise") o.noise = std::stod(value());
+      else if (a == "--grasp-retries") o.grasp_retries = std::stoi(value());
       else if (a == "--csv") o.csv = value();
       else if (a == "--quiet") o.quiet = true;
       else if (a == "--min-success-rate") o.min_success_rate = std::stod(value());
@@ -114,6 +116,7 @@ Options parse(int argc, char** argv) {
   if (o.trials < 1) usage("--trials must be >= 1");
   if (o.views < 1 || o.views > 4) usage("--views must be 1 to 4");
   if (!(o.noise >= 0.0)) usage("--noise must be >= 0");
+  if (o.grasp_retries < 0) usage("--grasp-retries must be >= 0");
   if (o.field != "analytic" && o.field != "neural") usage("--field must be analytic or neural");
   for (const auto& t : o.tasks) if (!kPaper.count(t)) usage(("unknown task " + t).c_str());
   for (const auto& m : o.methods) if (!kPaper.at("MugPicking").count(m)) usage(("unknown method " + m).c_str());
@@ -164,6 +167,7 @@ int run(const Options& o, const Field& field) {
         settings.observation.seed = seed;
         settings.policy.method = policy::config_of(method_of(method_name));
         settings.policy.seed = seed;
+        settings.policy.max_grasp_retries = o.grasp_retries;
         const auto result = world::run_trial(task, field, library, settings);
         ++cell.trials;
         cell.successes += result.success;

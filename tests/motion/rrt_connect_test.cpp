@@ -247,6 +247,38 @@ TEST(MotionPlanner, PlanToPoseReachesThePose) {
   EXPECT_EQ(planner.plan_to_pose(tabletop_start(), inside).status, PlanStatus::kInvalidGoal);
 }
 
+TEST(MotionPlanner, PlanToSampledGoalsMatchesPlanToPoseWithoutSamplingAgain) {
+  motion::MotionPlanner<PandaArm> planner(tabletop());
+  Q reference = tabletop_goal();
+  reference[1] = 0.3;
+  const se3::Pose target = planner.scene().robot().tool_pose(reference);
+  const motion::GoalSamplingSettings goal_settings;
+  const auto samples =
+      motion::sample_goal_configurations(planner.scene().robot(), planner.scene(), target, tabletop_start(), goal_settings);
+  ASSERT_FALSE(samples.goals.empty()) << samples.message;
+  const auto a = motion::plan_to_pose(planner.scene().robot(), planner.scene(), tabletop_start(), target, {}, goal_settings);
+  const auto b = motion::plan_to_sampled_goals(planner.scene().robot(), planner.scene(), tabletop_start(), target, samples);
+  ASSERT_TRUE(a.solved()) << a.message;
+  ASSERT_TRUE(b.solved()) << b.message;
+  EXPECT_EQ(a.path, b.path);  // the same goals and seed: the same path
+  // Only the first sample as the goal: the path ends there.
+  const auto c = motion::plan_to_sampled_goals(planner.scene().robot(), planner.scene(), tabletop_start(), target, samples,
+                                               std::span<const Q>(samples.goals.data(), 1));
+  ASSERT_TRUE(c.solved()) << c.message;
+  EXPECT_TRUE(c.path.back().isApprox(samples.goals.front(), 1e-12));
+  // No samples: the same invalid-goal report as plan_to_pose, which names the pose and IK's reason.
+  se3::Pose inside = target;
+  inside.translation() = Eigen::Vector3d(0.5, 0.0, 0.12);
+  const auto none =
+      motion::sample_goal_configurations(planner.scene().robot(), planner.scene(), inside, tabletop_start(), goal_settings);
+  ASSERT_TRUE(none.goals.empty());
+  const auto d = motion::plan_to_sampled_goals(planner.scene().robot(), planner.scene(), tabletop_start(), inside, none);
+  const auto e = motion::plan_to_pose(planner.scene().robot(), planner.scene(), tabletop_start(), inside, {}, goal_settings);
+  EXPECT_EQ(d.status, PlanStatus::kInvalidGoal);
+  EXPECT_EQ(d.message, e.message);
+  EXPECT_NE(d.message.find("(0.500, 0.000, 0.120)"), std::string::npos) << d.message;
+}
+
 TEST(MotionPlanner, GraspAttachPlanRelease) {
   motion::MotionPlanner<PandaArm> planner(tabletop());
   auto& scene = planner.scene();

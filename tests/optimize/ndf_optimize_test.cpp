@@ -322,3 +322,63 @@ TEST(NdfOptimize, FixedYawSearchMovesOnlyTheTranslation) {
 }
 
 }  // namespace
+
+TEST(NdfOptimize, RefinedStartsReportWhereTheyEndedAndSeparationKeepsOnePerBasin) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 1000, 31, 0.0005));
+  const Points X = gripper_queries(200);
+  Rng rng(32);
+  const Features z = descriptor::features_at(field, shape, X, random_grasp(rng, cup));
+  OptimizeSettings settings;
+  settings.num_starts = 12;
+  settings.refine_starts = 12;
+  settings.refine_queries = 0;  // refine on all queries: final_cost is then the cost at final_pose
+  settings.seed = 5;
+  const auto all = optimize::optimize(field, shape, X, z, settings);
+  int refined = 0;
+  for (const auto& s : all.starts) {
+    if (!s.refined) continue;
+    ++refined;
+    const Features f = descriptor::features_at(field, shape, X, s.final_pose);
+    EXPECT_NEAR(0.5 * (f - z).squaredNorm() / static_cast<double>(X.cols()), s.final_cost, 1e-9 + 1e-6 * s.final_cost);
+  }
+  EXPECT_EQ(refined, 12);  // refine_starts >= the starts: no halving
+  // A separation wider than the search space leaves one start per run: every coarse pose is "near" the first.
+  settings.refine_separation = 10.0;
+  settings.refine_separation_rad = 10.0;
+  const auto one = optimize::optimize(field, shape, X, z, settings);
+  int refined_one = 0;
+  for (const auto& s : one.starts) refined_one += s.refined;
+  EXPECT_EQ(refined_one, 1);
+  settings.refine_separation = -1.0;
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, settings), InvalidArgument);
+}
+
+TEST(NdfOptimize, LocalFeatureWeightsFavourTheFineLevels) {
+  const AnalyticField field;
+  const Eigen::VectorXd w = field.local_feature_weights();
+  ASSERT_EQ(w.size(), field.feature_dim());
+  // Default levels h = 0.25, 0.5, 1, 2: weights min(1, 0.5 / h) = 1, 1, 0.5, 0.25 (three rows each), r as the last.
+  const double expected[] = {1, 1, 1, 1, 1, 1, 0.5, 0.5, 0.5, 0.25, 0.25, 0.25, 0.25};
+  for (Eigen::Index i = 0; i < w.size(); ++i) EXPECT_DOUBLE_EQ(w(i), expected[i]) << "row " << i;
+  // The optimizer reports the cost under them when asked: at the true pose it stays 0, elsewhere it differs.
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 1000, 33, 0.0005));
+  const Points X = gripper_queries(200);
+  Rng rng(34);
+  const Pose T_star = random_grasp(rng, cup);
+  const Features z = descriptor::features_at(field, shape, X, T_star);
+  OptimizeSettings settings;
+  settings.num_starts = 1;
+  settings.max_iterations = 0;
+  settings.coarse_iterations = 0;
+  settings.refine_queries = 0;
+  settings.seed = 3;
+  const auto plain = optimize::optimize(field, shape, X, z, settings);
+  settings.use_local_feature_weights = true;
+  const auto local = optimize::optimize(field, shape, X, z, settings);
+  ASSERT_TRUE(plain.world_T_local.isApprox(local.world_T_local, 0.0));  // the same start, not moved
+  EXPECT_LT(local.cost, plain.cost);  // rows weighted <= 1, some < 1
+  EXPECT_GT(local.cost, 0.0);
+}

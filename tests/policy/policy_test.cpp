@@ -1,6 +1,7 @@
 // Algorithm 1 (adaptation) and the task layer, on the reference world's mugs with the analytic field.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numbers>
 
 #include "nodtamp/descriptor/analytic_field.hpp"
@@ -99,6 +100,39 @@ TEST_F(PolicyTest, AdaptingOnTheMovedDemonstrationMugMovesTheGraspRigidly) {
       EXPECT_LT(std::min(d.rotation, se3::distance(got, swapped).rotation), 0.15) << skill.name;
     }
   }
+}
+
+TEST_F(PolicyTest, AnchorOptimaAreDistinctAndOrderedByCost) {
+  // The grasp's contact step keeps its distinct local optima: the k-th alternative lies at least the separation
+  // from the best, costs no less, and a k past the last uses the last.
+  world::World w;
+  w.add(world::make_mug("mug", world::reference_mug(4), world::upright_pose(0.5, 0.1, 0.0, 2.0)));
+  const auto shape = field_->encode(world::observe(w, full_surface()).front().world_points);
+  std::size_t k = 0;
+  while (library_->skills[k].name.rfind("handle", 0) != 0 || !library_->skills[k].grasps()) ++k;
+  const skills::Skill& skill = library_->skills[k];
+  auto adapt = [&](int optimum) {
+    policy::AdaptSettings settings;
+    settings.anchor_optimum = optimum;
+    return policy::adapt_skill(*field_, shape, skill, library_->trajectories[k], library_->queries.per_skill[k],
+                               std::nullopt, std::nullopt, settings);
+  };
+  const auto best = adapt(0);
+  ASSERT_GE(best.anchor_optima, 2) << "mug 4 has more than one grasp basin";
+  EXPECT_EQ(best.anchor_optimum, 0);
+  const auto second = adapt(1);
+  EXPECT_EQ(second.anchor_optimum, 1);
+  EXPECT_EQ(second.anchor_optima, best.anchor_optima);
+  EXPECT_GE(second.first_cost, best.first_cost);
+  const std::size_t c = policy::contact_index(skill);
+  const auto gap = se3::distance(best.world_T_ee[c], second.world_T_ee[c]);
+  const policy::AdaptSettings defaults;
+  EXPECT_TRUE(gap.translation >= defaults.alternative_separation || gap.rotation >= defaults.alternative_separation_rad)
+      << gap.translation << " m, " << gap.rotation << " rad";
+  const auto past = adapt(1000);
+  EXPECT_EQ(past.anchor_optimum, best.anchor_optima - 1);
+  EXPECT_TRUE(past.world_T_ee[c].isApprox(adapt(best.anchor_optima - 1).world_T_ee[c], 0.0));
+  EXPECT_THROW(adapt(-1), InvalidArgument);
 }
 
 TEST_F(PolicyTest, HeldObjectPlacementComposesThroughTheAttachment) {
@@ -241,6 +275,34 @@ TEST_F(PolicyTest, MugPickingEndToEndIsSeededAndReproducible) {
   ASSERT_EQ(a.plan.segments.size(), b.plan.segments.size());
   for (std::size_t i = 0; i < a.plan.segments.size(); ++i) EXPECT_EQ(a.plan.segments[i].path, b.plan.segments[i].path);
   EXPECT_TRUE(a.success) << a.reason;
+}
+
+TEST_F(PolicyTest, FailedPlansRetryOtherGraspsAndSkipKnownFailedPrefixes) {
+  // MugInsertion seed 1007: the handle plan fails, and is retried with other grasps (the hand turned, the next
+  // grasp optimum) before the rim plan; with max_grasp_retries = 0 it is not. The outcome is seeded either way.
+  auto run = [&](world::TaskKind kind, std::uint64_t seed, int retries) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    settings.policy.max_grasp_retries = retries;
+    return world::run_trial(world::make_task(kind, seed), *field_, *library_, settings);
+  };
+  auto logged = [](const auto& trial, const std::string& what) {
+    return std::any_of(trial.plan.log.begin(), trial.plan.log.end(),
+                       [&](const std::string& line) { return line.find(what) != std::string::npos; });
+  };
+  const auto with = run(world::TaskKind::kMugInsertion, 1007, 3);
+  const auto without = run(world::TaskKind::kMugInsertion, 1007, 0);
+  EXPECT_GT(with.plan.grasp_retries, 0);
+  EXPECT_LE(with.plan.grasp_retries, 3 * with.plan.plans_tried);
+  EXPECT_TRUE(logged(with, "retrying plan 1"));
+  EXPECT_EQ(without.plan.grasp_retries, 0);
+  EXPECT_FALSE(logged(without, "retrying"));
+  // TableClearHard seed 1005: the first order's plans that share the failed cabinet placement are skipped, and the
+  // other order succeeds.
+  const auto hard = run(world::TaskKind::kTableClearHard, 1005, 3);
+  EXPECT_TRUE(logged(hard, "skipped: its first 2 skills failed in an earlier plan"));
+  EXPECT_TRUE(hard.plan.success) << hard.plan.failure;
 }
 
 TEST_F(PolicyTest, BadInputGetsClearErrors) {

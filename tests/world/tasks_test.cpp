@@ -142,3 +142,28 @@ TEST(DemonstrationFile, RoundTripAndClearErrors) {
   EXPECT_NE(error_of(bad).find("not a"), std::string::npos) << error_of(bad);
   EXPECT_THROW(io::load_demonstration("/nonexistent/demo.txt"), FileError);
 }
+
+TEST(Tasks, CabinetTasksAreSolvableByTheDemonstratedHandleGraspAndInsertion) {
+  // With the check (the default), every cabinet task's mug can be grasped by its true handle grasp and inserted as
+  // demonstrated; without it, some layouts cannot (the check discriminates: it is not always true).
+  TaskSettings unchecked;
+  unchecked.require_reachable_insertion = false;
+  int unreachable_without = 0;
+  for (TaskKind k : {TaskKind::kMugInsertion, TaskKind::kTableClearHard}) {
+    for (std::uint64_t seed = 1000; seed < 1012; ++seed) {
+      const Task t = make_task(k, seed);
+      const std::string mug = t.goals.front().object;
+      EXPECT_TRUE(cabinet_insertion_reachable(t.scene.world.body(mug), t.scene.world.body("cabinet"), t.scene.world.body("table")))
+          << to_string(k) << " seed " << seed;
+      const Task u = make_task(k, seed, unchecked);
+      unreachable_without += !cabinet_insertion_reachable(u.scene.world.body(mug), u.scene.world.body("cabinet"), u.scene.world.body("table"));
+    }
+  }
+  EXPECT_GT(unreachable_without, 0);
+  // A cabinet far out of the arm's reach fails the check.
+  const Task t = make_task(TaskKind::kMugInsertion, 1000);
+  Body far = t.scene.world.body("cabinet");
+  far.world_T_body.translation() += Eigen::Vector3d(1.0, 0.0, 0.0);
+  EXPECT_FALSE(cabinet_insertion_reachable(t.scene.world.body("mug"), far, t.scene.world.body("table")));
+  EXPECT_THROW(cabinet_insertion_reachable(t.scene.world.body("table"), far, t.scene.world.body("table")), InvalidArgument);
+}
