@@ -33,6 +33,22 @@ Pose random_grasp(Rng& rng, const test::CupParams& cup) {
   return se3::make_pose(so3::random_rotation(rng), site + Eigen::Vector3d(n(rng), n(rng), n(rng)));
 }
 
+// One grasp problem: a 1000-point cup cloud (seed cloud_seed), 200 gripper queries, the features of a random grasp.
+struct GraspProblem {
+  AnalyticField::Shape shape;
+  Points queries;
+  Pose world_T_grasp;
+  Features target;
+};
+GraspProblem grasp_problem(const AnalyticField& field, std::uint64_t cloud_seed, std::uint64_t grasp_seed) {
+  const test::CupParams cup;
+  GraspProblem p{field.encode(test::sample_cup(cup, 1000, cloud_seed, 0.0005)), gripper_queries(200), Pose::Identity(), {}};
+  Rng rng(grasp_seed);
+  p.world_T_grasp = random_grasp(rng, cup);
+  p.target = descriptor::features_at(field, p.shape, p.queries, p.world_T_grasp);
+  return p;
+}
+
 bool close(const Pose& a, const Pose& b, double metres, double radians) {
   const auto d = se3::distance(a, b);
   return d.translation <= metres && d.rotation <= radians;
@@ -195,11 +211,7 @@ TEST(NdfOptimize, CategoryTransferBetweenCupSizes) {
 
 TEST(NdfOptimize, SeededAndReproducible) {
   const AnalyticField field;
-  const test::CupParams cup;
-  const auto shape = field.encode(test::sample_cup(cup, 1000, 11, 0.0005));
-  const Points X = gripper_queries(200);
-  Rng rng(12);
-  const Features z = descriptor::features_at(field, shape, X, random_grasp(rng, cup));
+  const auto [shape, X, T_star, z] = grasp_problem(field, 11, 12);
   OptimizeSettings settings;
   settings.seed = 99;
   const auto a = optimize::optimize(field, shape, X, z, settings);
@@ -325,11 +337,7 @@ TEST(NdfOptimize, FixedYawSearchMovesOnlyTheTranslation) {
 
 TEST(NdfOptimize, RefinedStartsReportWhereTheyEndedAndSeparationKeepsOnePerBasin) {
   const AnalyticField field;
-  const test::CupParams cup;
-  const auto shape = field.encode(test::sample_cup(cup, 1000, 31, 0.0005));
-  const Points X = gripper_queries(200);
-  Rng rng(32);
-  const Features z = descriptor::features_at(field, shape, X, random_grasp(rng, cup));
+  const auto [shape, X, T_star, z] = grasp_problem(field, 31, 32);
   OptimizeSettings settings;
   settings.num_starts = 12;
   settings.refine_starts = 12;
@@ -363,12 +371,7 @@ TEST(NdfOptimize, LocalFeatureWeightsFavourTheFineLevels) {
   const double expected[] = {1, 1, 1, 1, 1, 1, 0.5, 0.5, 0.5, 0.25, 0.25, 0.25, 0.25};
   for (Eigen::Index i = 0; i < w.size(); ++i) EXPECT_DOUBLE_EQ(w(i), expected[i]) << "row " << i;
   // The optimizer reports the cost under them when asked: at the true pose it stays 0, elsewhere it differs.
-  const test::CupParams cup;
-  const auto shape = field.encode(test::sample_cup(cup, 1000, 33, 0.0005));
-  const Points X = gripper_queries(200);
-  Rng rng(34);
-  const Pose T_star = random_grasp(rng, cup);
-  const Features z = descriptor::features_at(field, shape, X, T_star);
+  const auto [shape, X, T_star, z] = grasp_problem(field, 33, 34);
   OptimizeSettings settings;
   settings.num_starts = 1;
   settings.max_iterations = 0;
