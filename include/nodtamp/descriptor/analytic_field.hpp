@@ -229,8 +229,8 @@ class AnalyticField {
 
   /// Weights that favour local geometry: min(1, 0.5 / h) for a level of bandwidth h (the two finest levels 1, the
   /// coarsest 0.25 by default), and the coarsest level's weight for r. For the fine stage of a grasp: with every row
-  /// at 1 the global rows pulled a grasp to where the demonstration's sat relative to the whole mug, 3-4 cm off a
-  /// tall mug's handle (correct best optimum on 30 of 40 MugInsertion seeds against 25 with all ones).
+  /// at 1 the global rows pulled a grasp to where the demonstration's sat relative to the whole mug, 1.4-4.3 cm off a
+  /// tall mug's (mug 4's) true handle grasp (correct best optimum on 30 of 40 MugInsertion seeds against 25 with all ones).
   Eigen::VectorXd local_feature_weights() const {
     Eigen::VectorXd w = Eigen::VectorXd::Zero(feature_dim());
     double coarsest = 1.0;

@@ -8,6 +8,7 @@
 
 #include <cstdio>
 #include <Eigen/Core>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -68,6 +69,29 @@ GoalSamples<typename R::Configuration> sample_goal_configurations(const R& robot
   return out;
 }
 
+namespace detail_motion {
+
+/// The kInvalidStart result for a start outside the limits or in collision, nullopt for a valid start; throws for a
+/// start of the wrong size.
+template <robot::Robot R, collision::ValidityChecker C>
+std::optional<PlanResult<typename R::Configuration>> invalid_start(const R& robot, const C& checker,
+                                                                   const typename R::Configuration& start) {
+  if (start.size() != robot.dof()) detail::fail("plan_to_pose start " + detail_rrt::limits_violation(robot, start));
+  PlanResult<typename R::Configuration> r;
+  r.status = PlanStatus::kInvalidStart;
+  if (auto why = detail_rrt::limits_violation(robot, start); !why.empty()) {
+    r.message = "start " + why;
+    return r;
+  }
+  if (!checker.valid(start)) {
+    r.message = "start: " + detail_rrt::reason(checker, start);
+    return r;
+  }
+  return std::nullopt;
+}
+
+}  // namespace detail_motion
+
 /// plan_to_pose with its goal samples already drawn (sample_goal_configurations for world_T_tool): the same checks
 /// and messages without sampling again. RRT-Connect plans to `goals` (e.g. the samples a caller prefers), or to all
 /// samples when `goals` is empty. Without samples the status is kInvalidGoal and the message carries IK's reason.
@@ -80,19 +104,7 @@ PlanResult<typename R::Configuration> plan_to_sampled_goals(const R& robot, cons
                                                             std::span<const typename R::Configuration> goals = {},
                                                             const RrtConnectSettings& settings = {}) {
   using Configuration = typename R::Configuration;
-  if (start.size() != robot.dof()) detail::fail("plan_to_pose start " + detail_rrt::limits_violation(robot, start));
-  if (auto why = detail_rrt::limits_violation(robot, start); !why.empty()) {
-    PlanResult<Configuration> r;
-    r.status = PlanStatus::kInvalidStart;
-    r.message = "start " + why;
-    return r;
-  }
-  if (!checker.valid(start)) {
-    PlanResult<Configuration> r;
-    r.status = PlanStatus::kInvalidStart;
-    r.message = "start: " + detail_rrt::reason(checker, start);
-    return r;
-  }
+  if (auto invalid = detail_motion::invalid_start(robot, checker, start)) return *invalid;
   if (samples.goals.empty()) {
     PlanResult<Configuration> r;
     r.status = PlanStatus::kInvalidGoal;
@@ -116,10 +128,8 @@ PlanResult<typename R::Configuration> plan_to_pose(const R& robot, const C& chec
                                                    const se3::Pose& world_T_tool,
                                                    const RrtConnectSettings& settings = {},
                                                    const GoalSamplingSettings& goal_settings = {}) {
-  if (start.size() != robot.dof()) detail::fail("plan_to_pose start " + detail_rrt::limits_violation(robot, start));
   // An invalid start needs no goals: say so before sampling them.
-  if (!detail_rrt::limits_violation(robot, start).empty() || !checker.valid(start))
-    return plan_to_sampled_goals(robot, checker, start, world_T_tool, GoalSamples<typename R::Configuration>{}, {}, settings);
+  if (auto invalid = detail_motion::invalid_start(robot, checker, start)) return *invalid;
   const auto samples = sample_goal_configurations(robot, checker, world_T_tool, start, goal_settings);
   return plan_to_sampled_goals(robot, checker, start, world_T_tool, samples, {}, settings);
 }

@@ -84,7 +84,7 @@ struct OptimizeSettings {
   // With refine_separation > 0 the refined starts are distinct basins: taken by coarse cost, a start whose coarse
   // pose lies within refine_separation (m) and refine_separation_rad of one already taken is skipped. Starts that
   // reach the same basin crowd out the others otherwise: on the handle grasp the coarse ranking put the true handle
-  // below four copies of a wrong-side basin on a third of the mugs.
+  // below four copies of a wrong-side basin on 5 of 40 MugInsertion seeds.
   double refine_separation = 0.0;
   double refine_separation_rad = 0.3;
   // The fine stage runs on a seeded random subset of this many queries (all features; 0 = all queries), then

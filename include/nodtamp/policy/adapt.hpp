@@ -84,7 +84,7 @@ struct AdaptSettings {
   /// The contact step: cold, many random starts (it anchors the whole chain, so it gets more than the default).
   /// Every start is refined (no halving by coarse cost), duplicates of a basin once: the coarse stage's smooth
   /// features cannot see a handle, and on the handle grasp the true handle ranked in the pruned half on 5 of 40
-  /// MugInsertion seeds (tests/policy, docs/policy.md).
+  /// MugInsertion seeds (docs/policy.md).
   optimize::OptimizeSettings first_step = [] {
     optimize::OptimizeSettings s;
     s.num_starts = 30;

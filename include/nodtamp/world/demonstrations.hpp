@@ -164,6 +164,20 @@ inline constexpr double kBinReleaseHeight = 0.02;
 /// m: the cabinet demonstration carries and releases the mug this far above the shelf.
 inline constexpr double kCabinetReleaseHeight = 0.018;
 
+/// The cabinet demonstration's mug poses for mug m in `cabinet`: in front of the opening, and inside at the release.
+/// Mug frame x = -cabinet x: the handle points out of the opening, the body goes in first. The mug ends with its front
+/// 15 mm behind the opening (the hand stays outside) and is carried kCabinetReleaseHeight above the shelf, halfway
+/// between shelf and top when the cabinet is cabinet_for_mug's.
+struct CabinetInsertion {
+  se3::Pose world_T_mug_front, world_T_mug_inside;
+};
+inline CabinetInsertion cabinet_insertion(const MugParameters& m, const Body& cabinet) {
+  const double shelf = cabinet.interior.lo.z();
+  const double r = std::max(m.bottom_radius, m.top_radius);
+  return {cabinet.world_T_body * upright_pose(-(r + 0.05), 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi),
+          cabinet.world_T_body * upright_pose(r + 0.015, 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi)};
+}
+
 inline ScriptedDemo script_demonstration(DemoKind kind, const Scene& scene, double rate_hz = 20.0) {
   Executor ex(scene.world, robot::PandaArm(), scene.start);
   DemoRecorder rec(ex, to_string(kind), rate_hz);
@@ -201,15 +215,9 @@ inline ScriptedDemo script_demonstration(DemoKind kind, const Scene& scene, doub
     ok = ok && rec.gripper(true, "grasp", "mug", "ee");
     if (ok) {
       const se3::Pose mug_T_tool = ex.world().body("mug").world_T_body.inverse() * ex.tool_pose();
-      const double shelf = cab.interior.lo.z();
-      const double r = std::max(m.bottom_radius, m.top_radius);
-      // mug frame x = -cabinet x: the handle points out of the opening, the body goes in first. The mug ends with
-      // its front 15 mm behind the opening (the hand stays outside) and is carried kCabinetReleaseHeight above the
-      // shelf, halfway between shelf and top when the cabinet is cabinet_for_mug's.
-      const se3::Pose inside_mug = cab.world_T_body * upright_pose(r + 0.015, 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi);
-      const se3::Pose front_mug = cab.world_T_body * upright_pose(-(r + 0.05), 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi);
-      const se3::Pose insert = inside_mug * mug_T_tool;
-      const se3::Pose front = front_mug * mug_T_tool;
+      const CabinetInsertion poses = cabinet_insertion(m, cab);
+      const se3::Pose insert = poses.world_T_mug_inside * mug_T_tool;
+      const se3::Pose front = poses.world_T_mug_front * mug_T_tool;
       const se3::Pose lift = translated(grasp, {0, 0, 0.10});
       const se3::Pose above_front = translated(front, {0, 0, 0.03});
       ok = ok && rec.move(line(grasp, lift), "transfer", "mug", "cabinet");

@@ -78,7 +78,7 @@ struct Task {
 /// Whether the Panda (base at the world origin) can do what the cabinet demonstration does with `mug` (a body with
 /// mug parameters) and `cabinet` on `table`, transferred with ground truth: approach and close on the true handle
 /// grasp (handle_grasp_mug_T_tool; script_demonstration's pregrasp -> grasp, fingers open), then insert the mug from
-/// the front of the opening to its release pose (front_mug -> inside_mug, fingers on the handle), IK tracked in 1 cm
+/// the front of the opening to its release pose (cabinet_insertion, fingers on the handle), IK tracked in 1 cm
 /// steps from a solved start, with the hand as demonstrated or turned half a turn about its approach axis (the same
 /// turn for both: the hand holds the mug the way it grasped it). Every configuration is checked by the executor's
 /// collision model against the table, the cabinet and the mug (the arm, hand and fingers; the arm against itself);
@@ -95,13 +95,12 @@ inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet, co
   with_mug.add(mug);
   const Executor grasping(with_mug, arm, robot::PandaArm::ready());
   const Executor inserting(without_mug, arm, robot::PandaArm::ready());
-  const double shelf = cabinet.interior.lo.z();
-  const double r = std::max(m.bottom_radius, m.top_radius);
   const se3::Pose mug_T_tool = handle_grasp_mug_T_tool(m);
   const se3::Pose grasp = mug.world_T_body * mug_T_tool;
   const se3::Pose pregrasp = translated(grasp, -0.08 * grasp.linear().col(2));
-  const se3::Pose front = cabinet.world_T_body * upright_pose(-(r + 0.05), 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi) * mug_T_tool;
-  const se3::Pose inside = cabinet.world_T_body * upright_pose(r + 0.015, 0.0, shelf + kCabinetReleaseHeight, std::numbers::pi) * mug_T_tool;
+  const CabinetInsertion insertion = cabinet_insertion(m, cabinet);
+  const se3::Pose front = insertion.world_T_mug_front * mug_T_tool;
+  const se3::Pose inside = insertion.world_T_mug_inside * mug_T_tool;
   const se3::Pose half_turn =
       se3::make_pose(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
   auto trackable = [&](const se3::Pose& from, const se3::Pose& to, const se3::Pose& roll, const Executor& checker,
