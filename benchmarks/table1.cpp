@@ -2,7 +2,7 @@
 //
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
 //          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--csv PATH]
-//          [--demos DIR] [--quiet] [--min-success-rate R]
+//          [--grasp-retries N] [--grasp-closure on|off] [--demos DIR] [--quiet] [--min-success-rate R]
 //
 // Progress (with an estimate of the time left) goes to stderr; the table, 95% Wilson confidence intervals,
 // failure reasons per method and the median planning time per trial go to stdout.
@@ -74,6 +74,7 @@ struct Options {
   std::uint64_t mug_set = 0;  ///< world::TaskSettings::mug_set: 0 = test mugs 1..9, s > 0 = mugs 9s+1..9s+9
   double noise = 0.001;
   int grasp_retries = policy::PolicySettings{}.max_grasp_retries;  ///< PolicySettings::max_grasp_retries
+  bool grasp_closure = policy::PolicySettings{}.grasp_closure.enabled;  ///< PolicySettings::grasp_closure.enabled
   std::string csv;
   bool quiet = false;
   double min_success_rate = -1.0;  ///< exit 3 when any cell falls below it (for the CI-sized run)
@@ -81,7 +82,7 @@ struct Options {
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--grasp-closure on|off] [--csv PATH] [--demos DIR] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -105,6 +106,11 @@ Options parse(int argc, char** argv) {
       else if (a == "--mug-set") o.mug_set = std::stoull(value());
       else if (a == "--noise") o.noise = std::stod(value());
       else if (a == "--grasp-retries") o.grasp_retries = std::stoi(value());
+      else if (a == "--grasp-closure") {
+        const std::string v = value();
+        if (v != "on" && v != "off") usage("--grasp-closure must be on or off");
+        o.grasp_closure = v == "on";
+      }
       else if (a == "--csv") o.csv = value();
       else if (a == "--quiet") o.quiet = true;
       else if (a == "--min-success-rate") o.min_success_rate = std::stod(value());
@@ -168,6 +174,7 @@ int run(const Options& o, const Field& field) {
         settings.policy.method = policy::config_of(method_of(method_name));
         settings.policy.seed = seed;
         settings.policy.max_grasp_retries = o.grasp_retries;
+        settings.policy.grasp_closure.enabled = o.grasp_closure;
         const auto result = world::run_trial(task, field, library, settings);
         ++cell.trials;
         cell.successes += result.success;

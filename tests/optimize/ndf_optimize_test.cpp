@@ -385,3 +385,33 @@ TEST(NdfOptimize, LocalFeatureWeightsFavourTheFineLevels) {
   EXPECT_LT(local.cost, plain.cost);  // rows weighted <= 1, some < 1
   EXPECT_GT(local.cost, 0.0);
 }
+
+TEST(NdfOptimize, EvaluateCostsIsTheReportedFinalCost) {
+  // evaluate_costs(T) = final_cost of a start refined to T, under the same settings (plain and local weights).
+  const AnalyticField field;
+  const auto [shape, X, T_star, z] = grasp_problem(field, 35, 36);
+  for (const bool local : {false, true}) {
+    OptimizeSettings settings;
+    settings.num_starts = 6;
+    settings.refine_starts = 6;
+    settings.use_local_feature_weights = local;
+    settings.seed = 9;
+    const auto r = optimize::optimize(field, shape, X, z, settings);
+    std::vector<se3::Pose> poses;
+    std::vector<double> reported;
+    for (const auto& s : r.starts)
+      if (s.refined) poses.push_back(s.final_pose), reported.push_back(s.final_cost);
+    poses.push_back(T_star);
+    const auto costs = optimize::evaluate_costs(field, shape, X, z, settings, poses);
+    ASSERT_EQ(costs.size(), poses.size());
+    for (std::size_t i = 0; i + 1 < poses.size(); ++i)
+      EXPECT_NEAR(costs[i], reported[i], 1e-12 + 1e-9 * reported[i]) << "start " << i << (local ? " (local)" : "");
+    EXPECT_NEAR(costs.back(), 0.0, 1e-12);  // the true pose reproduces the target features
+  }
+  OptimizeSettings settings;
+  se3::Pose bad = T_star;
+  bad.translation().x() = std::nan("");
+  EXPECT_THROW(optimize::evaluate_costs(field, shape, X, z, settings, {bad}), InvalidArgument);
+  EXPECT_THROW(optimize::evaluate_costs(field, shape, X, Features(z.leftCols(3)), settings, {T_star}), InvalidArgument);
+  EXPECT_TRUE(optimize::evaluate_costs(field, shape, X, z, settings, {}).empty());
+}

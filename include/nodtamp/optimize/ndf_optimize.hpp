@@ -281,6 +281,26 @@ struct StartState {
 
 /// NDF-OPTIMIZE: the pose T minimizing loss(F(T | P) - target) for the local query set X (3 x M, e.g. from
 /// descriptor::box_query_points) and target features (D x M, e.g. descriptor::features_at on a demonstration).
+namespace detail_opt {
+
+/// The feature weights of the fine stage (and of every reported final cost): all ones, the field's local weights
+/// (use_local_feature_weights), or the settings' own.
+template <class Field>
+Eigen::VectorXd fine_feature_weights(const Field& field, const OptimizeSettings& settings) {
+  const Eigen::Index dim = static_cast<Eigen::Index>(field.feature_dim());
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(dim);
+  if constexpr (requires { { field.local_feature_weights() } -> std::convertible_to<Eigen::VectorXd>; }) {
+    if (settings.use_local_feature_weights) w = field.local_feature_weights();
+  }
+  if (settings.fine_feature_weights.size() > 0) w = settings.fine_feature_weights;
+  if (w.size() != dim || !w.allFinite() || (w.array() < 0.0).any() || !(w.sum() > 0.0))
+    detail::fail("optimize: fine_feature_weights must be " + std::to_string(dim) +
+                 " finite non-negative values, not all zero");
+  return w;
+}
+
+}  // namespace detail_opt
+
 template <descriptor::DescriptorField Field>
 OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, const Points& local_points,
                         const Features& target, const OptimizeSettings& settings = {},
@@ -379,15 +399,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       !(coarse_weight.sum() > 0.0))
     detail::fail("optimize: coarse_feature_weights must be " + std::to_string(dim) +
                  " finite non-negative values, not all zero");
-  Eigen::VectorXd fine_weight = ones;
-  if constexpr (requires { { field.local_feature_weights() } -> std::convertible_to<Eigen::VectorXd>; }) {
-    if (settings.use_local_feature_weights) fine_weight = field.local_feature_weights();
-  }
-  if (settings.fine_feature_weights.size() > 0) fine_weight = settings.fine_feature_weights;
-  if (fine_weight.size() != dim || !fine_weight.allFinite() || (fine_weight.array() < 0.0).any() ||
-      !(fine_weight.sum() > 0.0))
-    detail::fail("optimize: fine_feature_weights must be " + std::to_string(dim) +
-                 " finite non-negative values, not all zero");
+  const Eigen::VectorXd fine_weight = detail_opt::fine_feature_weights(field, settings);
   auto fine = make_problem(all, fine_weight);
   const bool use_coarse = settings.coarse_queries > 0 && settings.coarse_queries < m;
   const bool use_mid = settings.refine_queries > 0 && settings.refine_queries < m;
@@ -678,6 +690,34 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
                    std::to_string(result.best_start) + " of " + std::to_string(n_starts) + " (" +
                    (use_lm ? "Levenberg-Marquardt" : "L-BFGS") + ")";
   return result;
+}
+
+/// costs[i] = the cost optimize() reports for poses[i] (StartStatistics::final_cost): the mean loss over all queries
+/// with the fine stage's feature weights. Features only, no Jacobians; for ranking candidate poses by the optimizer's
+/// own measure without optimizing them.
+template <descriptor::DescriptorField Field>
+std::vector<double> evaluate_costs(const Field& field, const typename Field::Shape& shape, const Points& local_points,
+                                   const Features& target, const OptimizeSettings& settings,
+                                   const std::vector<se3::Pose>& poses) {
+  if (local_points.cols() == 0) detail::fail("evaluate_costs: query point set is empty");
+  detail::require_finite(local_points, "evaluate_costs: local_points");
+  const Eigen::Index dim = static_cast<Eigen::Index>(field.feature_dim());
+  if (target.rows() != dim || target.cols() != local_points.cols())
+    detail::fail("evaluate_costs: target must be " + std::to_string(dim) + " x " + std::to_string(local_points.cols()) +
+                 ", got " + std::to_string(target.rows()) + " x " + std::to_string(target.cols()));
+  detail::require_finite(target, "evaluate_costs: target");
+  if (settings.loss == Loss::kL1 && !(settings.l1_epsilon > 0.0)) detail::fail("evaluate_costs: l1_epsilon must be > 0");
+  long long evaluations = 0;
+  detail_opt::Problem<Field> problem{&field, &shape, local_points, target, settings.loss, settings.l1_epsilon,
+                                     detail_opt::fine_feature_weights(field, settings), {}, {}, {}, {}, {},
+                                     &evaluations};
+  std::vector<double> costs;
+  costs.reserve(poses.size());
+  for (const auto& T : poses) {
+    se3::require_pose(T, "evaluate_costs: pose");
+    costs.push_back(problem.evaluate_cost(T));
+  }
+  return costs;
 }
 
 }  // namespace nodtamp::optimize

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <optional>
 #include <string>
 #include <tuple>
@@ -137,6 +138,14 @@ struct AdaptSettings {
   /// k > 0 when a plan built on the best grasp fails (AdaptedSkill::anchor_optima says how many there are): where
   /// the field ranks a wrong-side grasp first, the true handle is often the next optimum.
   int anchor_optimum = 0;
+  /// Grasp skills only (the object is not held): a test of the cold contact step's pose T_z (the hand target) that
+  /// returns the pose to use (it may correct it) or nullopt when it fails; the policy passes grasp_closure.hpp's
+  /// centred_grasp on the object's cloud. With it, around every distinct optimum the candidates T_z * (offset, I),
+  /// offset in anchor_search_offsets (contact frame), that pass are ranked by the optimizer's cost
+  /// (optimize::evaluate_costs); each optimum is replaced by its best passing candidate, optima with one rank first,
+  /// and anchor_optimum counts in that order. Empty: no test.
+  std::function<std::optional<se3::Pose>(const se3::Pose&)> anchor_check;
+  std::vector<Eigen::Vector3d> anchor_search_offsets = {Eigen::Vector3d::Zero()};
   double alternative_separation = 0.015;
   double alternative_separation_rad = 0.3;
   double alternative_max_cost_ratio = 2.0;
@@ -157,6 +166,10 @@ struct AdaptedSkill {
   double support_shift = 0.0;         ///< m, the vertical shift of align_support (0 when not applied)
   int anchor_optima = 1;              ///< distinct optima of the cold anchor step (see AdaptSettings::anchor_optimum)
   int anchor_optimum = 0;             ///< the one this adaptation builds on
+  /// With AdaptSettings::anchor_check: the distinct optima with a passing candidate, and whether the one built on
+  /// passed (false: no optimum had one, and the adaptation builds on the optimizer's own pose).
+  int anchor_passing = 0;
+  bool anchor_passed = false;
   long long query_evaluations = 0;
   double time_s = 0.0;
 };
@@ -191,6 +204,43 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   const std::size_t anchor = std::min(release ? anchor_index(skill) : contact_index(skill), n - 1);
   const std::size_t last_optimized = release ? anchor : n - 1;
   const bool hand_anchored = release && settings.placement_from_demonstrated_hand;
+  // AdaptSettings::anchor_check: every optimum replaced by its best passing candidate nearby; passing ones first,
+  // by cost, one per basin; then the failing ones as they were.
+  auto checked_optima = [&](const std::vector<std::pair<double, se3::Pose>>& optima, const optimize::OptimizeSettings& s,
+                            const descriptor::Features& target, AdaptedSkill& result) {
+    std::vector<std::pair<double, se3::Pose>> passing, failing, ranked;
+    std::vector<se3::Pose> candidates;
+    for (const auto& [cost, T] : optima) {
+      candidates.clear();
+      for (const auto& offset : settings.anchor_search_offsets)
+        if (auto c = settings.anchor_check(T * se3::make_pose(Eigen::Matrix3d::Identity(), offset))) candidates.push_back(*c);
+      if (candidates.empty()) {
+        failing.emplace_back(cost, T);
+        continue;
+      }
+      const std::vector<double> costs = optimize::evaluate_costs(field, object_shape, frame_queries, target, s, candidates);
+      result.query_evaluations += static_cast<long long>(candidates.size()) * frame_queries.cols();
+      const auto best = static_cast<std::size_t>(std::min_element(costs.begin(), costs.end()) - costs.begin());
+      // A passing pose that matches the demonstration much worse than the best optimum is another kind of grasp
+      // (the mug's wall at its rim or bottom where a handle was demonstrated), not the demonstrated one moved.
+      if (costs[best] > settings.alternative_max_cost_ratio * optima.front().first) {
+        failing.emplace_back(cost, T);
+        continue;
+      }
+      passing.emplace_back(costs[best], candidates[best]);
+    }
+    std::stable_sort(passing.begin(), passing.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& p : passing) {
+      const bool seen = std::any_of(ranked.begin(), ranked.end(), [&](const auto& q) {
+        const auto gap = se3::distance(p.second, q.second);
+        return gap.translation < settings.alternative_separation && gap.rotation < settings.alternative_separation_rad;
+      });
+      if (!seen) ranked.push_back(p);
+    }
+    result.anchor_passing = static_cast<int>(ranked.size());
+    ranked.insert(ranked.end(), failing.begin(), failing.end());
+    return ranked;
+  };
   auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
     optimize::OptimizeSettings s = from ? settings.next_steps : (hand_anchored ? settings.placement_step : settings.first_step);
     s.seed = settings.seed * 7919 + t;
@@ -234,9 +284,13 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
         }
         if (!seen) distinct.emplace_back(cost, T);
       }
+      const bool checked = settings.anchor_check && !attachment && !distinct.empty();
+      if (checked) distinct = checked_optima(distinct, s, z[t], out);
       out.anchor_optima = std::max<int>(1, static_cast<int>(distinct.size()));
       out.anchor_optimum = std::min(settings.anchor_optimum, out.anchor_optima - 1);
-      if (out.anchor_optimum > 0) std::tie(step_cost, T_z[t]) = distinct[static_cast<std::size_t>(out.anchor_optimum)];
+      out.anchor_passed = out.anchor_optimum < out.anchor_passing;
+      if (out.anchor_optimum > 0 || checked)
+        std::tie(step_cost, T_z[t]) = distinct[static_cast<std::size_t>(out.anchor_optimum)];
     }
     if (prediction && !anchored_start) {
       // Where the features are weak (far from the object) a step can jump to another basin; the demonstrated

@@ -37,6 +37,7 @@
 #include "nodtamp/planning/skill_search.hpp"
 #include "nodtamp/planning/task.hpp"
 #include "nodtamp/policy/adapt.hpp"
+#include "nodtamp/policy/grasp_closure.hpp"
 #include "nodtamp/robot/ik.hpp"
 #include "nodtamp/skills/skill.hpp"
 
@@ -69,16 +70,18 @@ struct MethodConfig {
   bool motion_planning = true;  ///< RRT-Connect between skills; false: straight Cartesian interpolation
   Adaptation adaptation = Adaptation::kFeatureTrajectory;
   bool replan_on_failure = true;  ///< try the next-best plan when one fails (beyond the paper)
+  /// Grasps must close on observed points (PolicySettings::grasp_closure; beyond the paper): Ours and its ablations.
+  bool grasp_closure = true;
 };
 
 inline MethodConfig config_of(Method m) {
   switch (m) {
-    case Method::kNdfPlus: return {true, true, Adaptation::kKeyFrame, true};
-    case Method::kMimicGenPlus: return {true, true, Adaptation::kRigid, true};
-    case Method::kNsc: return {false, false, Adaptation::kFeatureTrajectory, false};
-    case Method::kOursNoMotionPlanning: return {true, false, Adaptation::kFeatureTrajectory, true};
-    case Method::kOursNoSkillReasoning: return {false, true, Adaptation::kFeatureTrajectory, false};
-    case Method::kOurs: return {true, true, Adaptation::kFeatureTrajectory, true};
+    case Method::kNdfPlus: return {true, true, Adaptation::kKeyFrame, true, false};
+    case Method::kMimicGenPlus: return {true, true, Adaptation::kRigid, true, false};
+    case Method::kNsc: return {false, false, Adaptation::kFeatureTrajectory, false, false};
+    case Method::kOursNoMotionPlanning: return {true, false, Adaptation::kFeatureTrajectory, true, true};
+    case Method::kOursNoSkillReasoning: return {false, true, Adaptation::kFeatureTrajectory, false, true};
+    case Method::kOurs: return {true, true, Adaptation::kFeatureTrajectory, true, true};
   }
   return {};
 }
@@ -226,6 +229,9 @@ struct PolicySettings {
   /// grasp's hand turned the other way (when a later skill failed; motion planning methods), then the grasp anchored
   /// at its contact step's next distinct optimum (AdaptSettings::anchor_optimum). 0 turns retries off.
   int max_grasp_retries = 3;
+  /// Grasp skills' contact poses must close on the object's observed points, searched nearby where they do not
+  /// (grasp_closure.hpp, AdaptSettings::anchor_check); methods with MethodConfig::grasp_closure.
+  GraspClosureSettings grasp_closure{};
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
   /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
   /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
@@ -316,6 +322,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   // Adapted skills depend only on the skill, the object's cloud and (for a held object) the grasp it is held by:
   // plans that share them reuse the adaptation instead of optimizing again.
   std::map<std::string, AdaptedSkill> adapted_cache;
+  const std::vector<Eigen::Vector3d> closure_offsets = closure_search_offsets(settings.grasp_closure);
   auto pose_key = [](const se3::Pose& T) {
     std::string key;
     for (int i = 0; i < 12; ++i) key += std::to_string(static_cast<long long>(std::llround(T.matrix()(i % 3, i / 3) * 1e6))) + ",";
@@ -524,11 +531,22 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             auto adapt_settings = settings.adapt;
             adapt_settings.seed = settings.seed * 131 + static_cast<std::uint64_t>(k);
             adapt_settings.anchor_optimum = slot.grasp ? variants[i].optimum : 0;
+            const bool check_closure = slot.grasp && method.grasp_closure && settings.grasp_closure.enabled &&
+                                       skill.grasps() && observation.clouds.count(slot.object) > 0;
+            if (check_closure) {
+              const descriptor::Points& object_cloud = observation.clouds.at(slot.object);
+              const GraspClosureSettings& closure = settings.grasp_closure;
+              adapt_settings.anchor_check = [&object_cloud, &closure](const se3::Pose& world_T_tool) {
+                return centred_grasp(object_cloud, world_T_tool, closure);
+              };
+              adapt_settings.anchor_search_offsets = closure_offsets;
+            }
             const std::string key = std::to_string(k) + "|" + slot.object + "|" + slot.target + "|" +
                                     (attachment ? pose_key(attachment->world_T_ee_grasp) : std::string("free")) + "|" +
                                     std::to_string(adapt_settings.anchor_optimum);
             auto cached = adapted_cache.find(key);
-            if (cached == adapted_cache.end())
+            const bool fresh = cached == adapted_cache.end();
+            if (fresh)
               cached = adapted_cache
                            .emplace(key, adapt_skill(field, shapes.at(slot.object), view, z,
                                                      library.queries.per_skill[static_cast<std::size_t>(k)], attachment,
@@ -536,6 +554,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                            .first;
             const AdaptedSkill& adapted = cached->second;
             if (slot.grasp) grasp_optima[i] = adapted.anchor_optima;
+            if (check_closure && fresh && !adapted.anchor_passed)
+              plan.log.push_back("  " + skill.name + ": no grasp optimum of '" + slot.object +
+                                 "' closes the fingers on its observed points; using the best match");
             targets = adapted.world_T_ee;
             gripper = adapted.gripper;
           }

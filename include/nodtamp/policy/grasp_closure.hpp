@@ -1,0 +1,109 @@
+#pragma once
+/// @file grasp_closure.hpp
+/// Whether a parallel-jaw grasp closes on something: the observed points of the object that lie between the finger
+/// pads of a hand at a tool pose, and where their span is centred across the closing direction.
+///
+/// Descriptor matching places a grasp where the features look like the demonstration's. On a handle whose height
+/// differs from the demonstrated mug's, the best match can sit 2-5 cm above or below the handle, where the fingers
+/// close on air (docs/policy.md). The observed cloud says directly whether anything lies between the pads, so the
+/// policy checks every grasp's contact pose this way and searches nearby poses when it fails (AdaptSettings::
+/// anchor_check). Thread safety: pure functions.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "nodtamp/common.hpp"
+#include "nodtamp/descriptor/descriptor_field.hpp"
+#include "nodtamp/se3/se3.hpp"
+
+namespace nodtamp::policy {
+
+/// The region between the finger pads, a box in the tool frame: x along the fingers' width, y the closing
+/// direction, z the approach. Defaults: the Panda hand (20 mm wide pads, 18 mm long, ending 9 mm beyond the TCP,
+/// 80 mm fully open), as world::ExecutorSettings models it.
+struct GraspRegion {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d half_extent{0.010, 0.040, 0.009};
+};
+
+struct GraspClosureSettings {
+  bool enabled = true;  ///< check (and search) every grasp's contact pose
+  GraspRegion region;
+  /// Fewest object points between the pads. A 5 mm handle tube shows 3-9 of 1500 observed mug points there.
+  int min_points = 3;
+  /// m: the enclosed points' span must be centred within this across the closing direction (the fingers push an
+  /// object gripped farther off centre; world::ExecutorSettings::max_grasp_offset is 6 mm).
+  double max_offset = 0.006;
+  /// Move a passing pose by the offset, so that the fingers meet the span's middle. Off by default: a camera sees
+  /// one side of a thin handle, and the visible span's middle sits off the tube's axis.
+  bool centre = false;
+  /// Where a grasp fails, or a better one may lie: translations of the contact pose on a grid in the tool frame,
+  /// `step` apart, within `search_half_extent` (x and z: along a handle and along the approach; y is centred).
+  double search_step = 0.01;
+  Eigen::Vector3d search_half_extent{0.05, 0.0, 0.02};
+};
+
+/// What the pads of a hand at a tool pose would close on.
+struct GraspClosure {
+  int points = 0;       ///< object points inside the region
+  double offset = 0.0;  ///< m, along tool y: the middle of their span (0 when there are none)
+  bool closes = false;  ///< points >= min_points and |offset| <= max_offset
+};
+
+/// The points of `object_cloud` (world frame) inside the region of a hand at world_T_tool.
+inline GraspClosure grasp_closure(const descriptor::Points& object_cloud, const se3::Pose& world_T_tool,
+                                  const GraspClosureSettings& settings = {}) {
+  const se3::Pose tool_T_world = se3::inverse(world_T_tool);
+  const Eigen::Vector3d& c = settings.region.center;
+  const Eigen::Vector3d& h = settings.region.half_extent;
+  GraspClosure out;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (Eigen::Index i = 0; i < object_cloud.cols(); ++i) {
+    const Eigen::Vector3d p = tool_T_world * Eigen::Vector3d(object_cloud.col(i)) - c;
+    if (std::abs(p.x()) > h.x() || std::abs(p.y()) > h.y() || std::abs(p.z()) > h.z()) continue;
+    ++out.points;
+    lo = std::min(lo, p.y());
+    hi = std::max(hi, p.y());
+  }
+  if (out.points > 0) out.offset = 0.5 * (lo + hi);
+  out.closes = out.points >= settings.min_points && std::abs(out.offset) <= settings.max_offset;
+  return out;
+}
+
+/// The contact pose to use instead of world_T_tool (moved along tool y by the closure's offset with `centre`), or
+/// nullopt when the pads would not close on the object.
+inline std::optional<se3::Pose> centred_grasp(const descriptor::Points& object_cloud, const se3::Pose& world_T_tool,
+                                              const GraspClosureSettings& settings = {}) {
+  const GraspClosure closure = grasp_closure(object_cloud, world_T_tool, settings);
+  if (!closure.closes) return std::nullopt;
+  if (!settings.centre) return world_T_tool;
+  return world_T_tool * se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, closure.offset, 0.0));
+}
+
+/// The translations (tool frame) of the search grid: every multiple of `search_step` within search_half_extent,
+/// the zero offset first.
+inline std::vector<Eigen::Vector3d> closure_search_offsets(const GraspClosureSettings& settings) {
+  if (!(settings.search_step > 0.0) || !std::isfinite(settings.search_step))
+    detail::fail("GraspClosureSettings.search_step must be finite and > 0");
+  if (!settings.search_half_extent.allFinite() || (settings.search_half_extent.array() < 0.0).any())
+    detail::fail("GraspClosureSettings.search_half_extent must be finite and >= 0");
+  int n[3];
+  for (int a = 0; a < 3; ++a) {
+    const double k = std::floor(settings.search_half_extent[a] / settings.search_step + 1e-9);
+    if (k > 1000.0) detail::fail("GraspClosureSettings: more than 1000 search steps per axis");
+    n[a] = static_cast<int>(k);
+  }
+  std::vector<Eigen::Vector3d> offsets{Eigen::Vector3d::Zero()};
+  for (int x = -n[0]; x <= n[0]; ++x)
+    for (int y = -n[1]; y <= n[1]; ++y)
+      for (int z = -n[2]; z <= n[2]; ++z)
+        if (x != 0 || y != 0 || z != 0) offsets.emplace_back(settings.search_step * Eigen::Vector3d(x, y, z));
+  return offsets;
+}
+
+}  // namespace nodtamp::policy

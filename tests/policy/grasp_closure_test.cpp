@@ -1,0 +1,146 @@
+// Grasp closure: which observed points lie between the finger pads, and the policy's search for grasps that close.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "nodtamp/descriptor/analytic_field.hpp"
+#include "nodtamp/policy/grasp_closure.hpp"
+#include "nodtamp/policy/nodtamp_policy.hpp"
+#include "nodtamp/world/run_policy.hpp"
+
+namespace {
+
+using namespace nodtamp;
+
+/// Points on a tube of radius r along the tool x axis, centred at (0, y0, 0) in the frame `world_T_tool`.
+descriptor::Points tube(const se3::Pose& world_T_tool, double y0, double radius = 0.005, double length = 0.06,
+                        int n = 400) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  descriptor::Points p(3, n);
+  for (int i = 0; i < n; ++i) {
+    const double a = 2.0 * std::numbers::pi * u(rng);
+    const Eigen::Vector3d local((u(rng) - 0.5) * length, y0 + radius * std::cos(a), radius * std::sin(a));
+    p.col(i) = world_T_tool * local;
+  }
+  return p;
+}
+
+se3::Pose some_pose() {
+  return se3::make_pose(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
+                        Eigen::Vector3d(0.4, -0.2, 0.3));
+}
+
+TEST(GraspClosure, AHandleBetweenThePadsClosesAndOneBesideThemDoesNot) {
+  const se3::Pose world_T_tool = some_pose();
+  const auto centred = policy::grasp_closure(tube(world_T_tool, 0.0), world_T_tool);
+  EXPECT_TRUE(centred.closes);
+  EXPECT_GT(centred.points, 20);
+  EXPECT_NEAR(centred.offset, 0.0, 1e-3);
+  // The same hand 4 cm along the tube's axis beyond its end (the tube spans +-3 cm): nothing between the pads.
+  const se3::Pose beyond = world_T_tool * se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.045, 0, 0));
+  const auto missed = policy::grasp_closure(tube(world_T_tool, 0.0), beyond);
+  EXPECT_FALSE(missed.closes);
+  EXPECT_EQ(missed.points, 0);
+  // 9 mm off the closing centre: the fingers would push it (limit 6 mm); the offset says by how much.
+  const auto off = policy::grasp_closure(tube(world_T_tool, 0.009), world_T_tool);
+  EXPECT_FALSE(off.closes);
+  EXPECT_NEAR(off.offset, 0.009, 1e-3);
+  // Centring moves the hand onto the tube's middle, where the closure is centred.
+  policy::GraspClosureSettings centring;
+  centring.centre = true;
+  const descriptor::Points near_tube = tube(world_T_tool, 0.004);
+  const auto moved = policy::centred_grasp(near_tube, world_T_tool, centring);
+  ASSERT_TRUE(moved.has_value());
+  EXPECT_NEAR(policy::grasp_closure(near_tube, *moved).offset, 0.0, 1e-3);
+  EXPECT_NEAR((moved->translation() - world_T_tool.translation()).norm(), 0.004, 1e-3);
+  // Without centring a passing pose is returned as it is; a failing one is rejected.
+  EXPECT_TRUE(policy::centred_grasp(near_tube, world_T_tool)->isApprox(world_T_tool, 0.0));
+  EXPECT_FALSE(policy::centred_grasp(near_tube, beyond).has_value());
+}
+
+TEST(GraspClosure, MovesWithTheCloudAndTheHand) {
+  // g(T P, T H) = g(P, H): a rigid motion of cloud and hand together changes nothing.
+  const se3::Pose world_T_tool = some_pose();
+  const descriptor::Points cloud = tube(world_T_tool, 0.002);
+  const se3::Pose motion = se3::make_pose(Eigen::AngleAxisd(-1.9, Eigen::Vector3d(0.3, -1, 0.2).normalized()).toRotationMatrix(),
+                                          Eigen::Vector3d(-0.3, 0.8, 0.1));
+  const descriptor::Points moved = descriptor::place_points(motion, cloud);
+  const auto a = policy::grasp_closure(cloud, world_T_tool), b = policy::grasp_closure(moved, motion * world_T_tool);
+  EXPECT_EQ(a.points, b.points);
+  EXPECT_NEAR(a.offset, b.offset, 1e-12);
+  // An empty cloud closes on nothing.
+  EXPECT_FALSE(policy::grasp_closure(descriptor::Points(3, 0), world_T_tool).closes);
+}
+
+TEST(GraspClosure, SearchGridStartsAtZeroAndStaysInItsBox) {
+  policy::GraspClosureSettings s;  // 1 cm steps within +-5 cm (x) and +-2 cm (z)
+  const auto offsets = policy::closure_search_offsets(s);
+  ASSERT_EQ(offsets.size(), 11u * 1u * 5u);
+  EXPECT_TRUE(offsets.front().isZero(0.0));
+  for (const auto& o : offsets)
+    for (int a = 0; a < 3; ++a) EXPECT_LE(std::abs(o[a]), s.search_half_extent[a] + 1e-12);
+  for (std::size_t i = 0; i < offsets.size(); ++i)
+    for (std::size_t j = i + 1; j < offsets.size(); ++j) EXPECT_GT((offsets[i] - offsets[j]).norm(), 1e-6);
+  s.search_step = 0.0;
+  EXPECT_THROW(policy::closure_search_offsets(s), InvalidArgument);
+  s.search_step = std::nan("");
+  EXPECT_THROW(policy::closure_search_offsets(s), InvalidArgument);
+  s.search_step = 1e-6;
+  EXPECT_THROW(policy::closure_search_offsets(s), InvalidArgument);  // 50,000 steps per axis
+}
+
+TEST(GraspClosure, HandleGraspsSearchedForClosureLandOnTheHandle) {
+  // MugInsertion's observed mugs (4 views, 1 mm noise): the handle grasp's best descriptor match sits above or
+  // below the handle on some mugs (mostly mug 4), where the fingers close on air. With the closure check and
+  // search (AdaptSettings::anchor_check) the contact pose closes on the handle's points wherever it passes, and
+  // lies within 2 cm of the true handle grasp more often.
+  const descriptor::AnalyticField field;
+  const auto library = policy::make_feature_library(
+      field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {}));
+  std::size_t k = 0;
+  while (library.skills[k].name.rfind("handle", 0) != 0 || !library.skills[k].grasps()) ++k;
+  const skills::Skill& skill = library.skills[k];
+  const std::size_t c = policy::contact_index(skill);
+  const policy::GraspClosureSettings closure;
+  const auto offsets = policy::closure_search_offsets(closure);
+  int near_plain = 0, near_checked = 0, passed = 0, closes_when_passed = 0;
+  for (int seed = 1000; seed < 1016; ++seed) {
+    const auto task = world::make_task(world::TaskKind::kMugInsertion, static_cast<std::uint64_t>(seed));
+    world::ObservationSettings observation;
+    observation.seed = static_cast<std::uint64_t>(seed);
+    const auto po = world::policy_observation(task.scene.world, world::observe(task.scene.world, observation));
+    const descriptor::Points& cloud = po.clouds.at("mug");
+    const auto shape = field.encode(cloud);
+    const auto& mug = task.scene.world.body("mug");
+    const se3::Pose truth = mug.world_T_body * world::handle_grasp_mug_T_tool(*mug.mug);
+    policy::AdaptSettings plain;
+    plain.seed = static_cast<std::uint64_t>(seed);
+    policy::AdaptSettings checked = plain;
+    checked.anchor_check = [&](const se3::Pose& T) { return policy::centred_grasp(cloud, T, closure); };
+    checked.anchor_search_offsets = offsets;
+    const auto a = policy::adapt_skill(field, shape, skill, library.trajectories[k], library.queries.per_skill[k],
+                                       std::nullopt, std::nullopt, plain);
+    const auto b = policy::adapt_skill(field, shape, skill, library.trajectories[k], library.queries.per_skill[k],
+                                       std::nullopt, std::nullopt, checked);
+    EXPECT_EQ(a.anchor_passing, 0);
+    EXPECT_FALSE(a.anchor_passed);
+    EXPECT_LE(b.anchor_passing, b.anchor_optima);
+    auto near = [&](const se3::Pose& T) {
+      const auto d = se3::distance(T, truth);
+      return d.translation < 0.02 && d.rotation < 0.3;
+    };
+    near_plain += near(a.world_T_ee[c]);
+    near_checked += near(b.world_T_ee[c]);
+    if (b.anchor_passed) {
+      ++passed;
+      closes_when_passed += policy::grasp_closure(cloud, b.world_T_ee[c], closure).closes;
+    }
+  }
+  EXPECT_EQ(closes_when_passed, passed);
+  EXPECT_GE(passed, 12);
+  EXPECT_GE(near_checked, near_plain + 2) << "plain " << near_plain << ", checked " << near_checked << " of 16";
+}
+
+}  // namespace
