@@ -60,6 +60,24 @@ TEST(GraspClosure, AHandleBetweenThePadsClosesAndOneBesideThemDoesNot) {
   EXPECT_FALSE(policy::centred_grasp(near_tube, beyond).has_value());
 }
 
+TEST(GraspClosure, PointsInAFingersPathRejectTheGrasp) {
+  // A handle between the pads, and a wall 45 mm to its side, parallel to it: where the open left finger descends.
+  const se3::Pose world_T_tool = some_pose();
+  descriptor::Points cloud = tube(world_T_tool, 0.0);
+  const descriptor::Points wall = tube(world_T_tool, 0.045, 0.002);
+  descriptor::Points both(3, cloud.cols() + wall.cols());
+  both << cloud, wall;
+  const auto blocked = policy::grasp_closure(both, world_T_tool);
+  EXPECT_GT(blocked.keep_clear_points, 0);
+  EXPECT_FALSE(blocked.closes);
+  EXPECT_EQ(policy::grasp_closure(cloud, world_T_tool).keep_clear_points, 0);
+  policy::GraspClosureSettings tolerant;
+  tolerant.max_keep_clear_points = static_cast<int>(both.cols());
+  EXPECT_TRUE(policy::grasp_closure(both, world_T_tool, tolerant).closes);
+  tolerant.keep_clear.clear();
+  EXPECT_EQ(policy::grasp_closure(both, world_T_tool, tolerant).keep_clear_points, 0);
+}
+
 TEST(GraspClosure, MovesWithTheCloudAndTheHand) {
   // g(T P, T H) = g(P, H): a rigid motion of cloud and hand together changes nothing.
   const se3::Pose world_T_tool = some_pose();

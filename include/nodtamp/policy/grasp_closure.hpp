@@ -31,9 +31,25 @@ struct GraspRegion {
   Eigen::Vector3d half_extent{0.010, 0.040, 0.009};
 };
 
+/// The two fingers, fully open, and the volume they sweep on the approach: boxes in the tool frame. Defaults: the
+/// Panda's 20 x 12 mm fingers with their inner faces 40 mm either side of the TCP, from their base (45 mm behind the
+/// TCP) to the tip (9 mm beyond it), swept back 8 cm along the approach (the demonstrated pregrasp distance).
+inline std::vector<GraspRegion> default_finger_sweep() {
+  const double z_lo = -0.045 - 0.08, z_hi = 0.009;
+  GraspRegion left, right;
+  left.half_extent = right.half_extent = Eigen::Vector3d(0.010, 0.006, 0.5 * (z_hi - z_lo));
+  left.center = Eigen::Vector3d(0.0, 0.046, 0.5 * (z_lo + z_hi));
+  right.center = Eigen::Vector3d(0.0, -0.046, 0.5 * (z_lo + z_hi));
+  return {left, right};
+}
+
 struct GraspClosureSettings {
   bool enabled = true;  ///< check (and search) every grasp's contact pose
   GraspRegion region;
+  /// Where the object's points must not be: a finger would run into it on the approach (a rim grasp turned 20 degrees
+  /// off the radial direction reaches the far inner wall of a narrow mug with the inner finger's corner).
+  std::vector<GraspRegion> keep_clear = default_finger_sweep();
+  int max_keep_clear_points = 0;
   /// Fewest object points between the pads. A 5 mm handle tube shows 3-9 of 1500 observed mug points there.
   int min_points = 3;
   /// m: the enclosed points' span must be centred within this across the closing direction (the fingers push an
@@ -52,7 +68,9 @@ struct GraspClosureSettings {
 struct GraspClosure {
   int points = 0;       ///< object points inside the region
   double offset = 0.0;  ///< m, along tool y: the middle of their span (0 when there are none)
-  bool closes = false;  ///< points >= min_points and |offset| <= max_offset
+  int keep_clear_points = 0;  ///< object points inside the keep_clear boxes
+  /// points >= min_points, |offset| <= max_offset and keep_clear_points <= max_keep_clear_points
+  bool closes = false;
 };
 
 /// The points of `object_cloud` (world frame) inside the region of a hand at world_T_tool.
@@ -63,15 +81,22 @@ inline GraspClosure grasp_closure(const descriptor::Points& object_cloud, const 
   const Eigen::Vector3d& h = settings.region.half_extent;
   GraspClosure out;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  auto inside = [](const Eigen::Vector3d& p, const GraspRegion& box) {
+    const Eigen::Vector3d d = (p - box.center).cwiseAbs();
+    return d.x() <= box.half_extent.x() && d.y() <= box.half_extent.y() && d.z() <= box.half_extent.z();
+  };
   for (Eigen::Index i = 0; i < object_cloud.cols(); ++i) {
-    const Eigen::Vector3d p = tool_T_world * Eigen::Vector3d(object_cloud.col(i)) - c;
+    const Eigen::Vector3d q = tool_T_world * Eigen::Vector3d(object_cloud.col(i));
+    for (const auto& box : settings.keep_clear) out.keep_clear_points += inside(q, box);
+    const Eigen::Vector3d p = q - c;
     if (std::abs(p.x()) > h.x() || std::abs(p.y()) > h.y() || std::abs(p.z()) > h.z()) continue;
     ++out.points;
     lo = std::min(lo, p.y());
     hi = std::max(hi, p.y());
   }
   if (out.points > 0) out.offset = 0.5 * (lo + hi);
-  out.closes = out.points >= settings.min_points && std::abs(out.offset) <= settings.max_offset;
+  out.closes = out.points >= settings.min_points && std::abs(out.offset) <= settings.max_offset &&
+               out.keep_clear_points <= settings.max_keep_clear_points;
   return out;
 }
 

@@ -553,7 +553,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                                                      world_T_frame, adapt_settings))
                            .first;
             const AdaptedSkill& adapted = cached->second;
-            if (slot.grasp) grasp_optima[i] = adapted.anchor_optima;
+            // Retries go through the optima whose grasp closes (a known miss is futile), or all when none does.
+            if (slot.grasp)
+              grasp_optima[i] = check_closure && adapted.anchor_passing > 0 ? adapted.anchor_passing : adapted.anchor_optima;
             if (check_closure && fresh && !adapted.anchor_passed)
               plan.log.push_back("  " + skill.name + ": no grasp optimum of '" + slot.object +
                                  "' closes the fingers on its observed points; using the best match");
