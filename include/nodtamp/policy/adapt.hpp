@@ -204,11 +204,26 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   const std::size_t anchor = std::min(release ? anchor_index(skill) : contact_index(skill), n - 1);
   const std::size_t last_optimized = release ? anchor : n - 1;
   const bool hand_anchored = release && settings.placement_from_demonstrated_hand;
+  // Optima sorted by cost, one per basin: a pose within alternative_separation (m and rad) of a cheaper kept one is a
+  // duplicate; with cost_cut, those costing more than alternative_max_cost_ratio times the best are dropped.
+  auto distinct_by_cost = [&](std::vector<std::pair<double, se3::Pose>> optima, bool cost_cut) {
+    std::stable_sort(optima.begin(), optima.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::pair<double, se3::Pose>> kept;
+    for (const auto& [cost, T] : optima) {
+      if (cost_cut && !kept.empty() && cost > settings.alternative_max_cost_ratio * optima.front().first) break;
+      const bool seen = std::any_of(kept.begin(), kept.end(), [&](const auto& K) {
+        const auto gap = se3::distance(T, K.second);
+        return gap.translation < settings.alternative_separation && gap.rotation < settings.alternative_separation_rad;
+      });
+      if (!seen) kept.emplace_back(cost, T);
+    }
+    return kept;
+  };
   // AdaptSettings::anchor_check: every optimum replaced by its best passing candidate nearby; passing ones first,
   // by cost, one per basin; then the failing ones as they were.
   auto checked_optima = [&](const std::vector<std::pair<double, se3::Pose>>& optima, const optimize::OptimizeSettings& s,
                             const descriptor::Features& target, AdaptedSkill& result) {
-    std::vector<std::pair<double, se3::Pose>> passing, failing, ranked;
+    std::vector<std::pair<double, se3::Pose>> passing, failing;
     std::vector<se3::Pose> candidates;
     for (const auto& [cost, T] : optima) {
       candidates.clear();
@@ -229,14 +244,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
       }
       passing.emplace_back(costs[best], candidates[best]);
     }
-    std::stable_sort(passing.begin(), passing.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& p : passing) {
-      const bool seen = std::any_of(ranked.begin(), ranked.end(), [&](const auto& q) {
-        const auto gap = se3::distance(p.second, q.second);
-        return gap.translation < settings.alternative_separation && gap.rotation < settings.alternative_separation_rad;
-      });
-      if (!seen) ranked.push_back(p);
-    }
+    std::vector<std::pair<double, se3::Pose>> ranked = distinct_by_cost(std::move(passing), false);
     result.anchor_passing = static_cast<int>(ranked.size());
     ranked.insert(ranked.end(), failing.begin(), failing.end());
     return ranked;
@@ -272,18 +280,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
       std::vector<std::pair<double, se3::Pose>> optima;
       for (const auto& st : r.starts)
         if (st.refined && std::isfinite(st.final_cost)) optima.emplace_back(st.final_cost, st.final_pose);
-      std::stable_sort(optima.begin(), optima.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-      std::vector<std::pair<double, se3::Pose>> distinct;
-      for (const auto& [cost, T] : optima) {
-        if (!distinct.empty() && cost > settings.alternative_max_cost_ratio * optima.front().first) break;
-        bool seen = false;
-        for (const auto& D : distinct) {
-          const auto gap = se3::distance(T, D.second);
-          if (gap.translation < settings.alternative_separation && gap.rotation < settings.alternative_separation_rad)
-            seen = true;
-        }
-        if (!seen) distinct.emplace_back(cost, T);
-      }
+      std::vector<std::pair<double, se3::Pose>> distinct = distinct_by_cost(std::move(optima), true);
       const bool checked = settings.anchor_check && !attachment && !distinct.empty();
       if (checked) distinct = checked_optima(distinct, s, z[t], out);
       out.anchor_optima = std::max<int>(1, static_cast<int>(distinct.size()));
