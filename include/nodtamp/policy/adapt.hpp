@@ -167,7 +167,7 @@ struct AdaptedSkill {
   int anchor_optima = 1;              ///< distinct optima of the cold anchor step (see AdaptSettings::anchor_optimum)
   int anchor_optimum = 0;             ///< the one this adaptation builds on
   /// With AdaptSettings::anchor_check: the distinct optima with a passing candidate, and whether the one built on
-  /// passed (false: no optimum had one, and the adaptation builds on the optimizer's own pose).
+  /// passed (false: it has none, because no optimum had one or anchor_optimum counted past them).
   int anchor_passing = 0;
   bool anchor_passed = false;
   long long query_evaluations = 0;
