@@ -252,7 +252,10 @@ TEST(MotionPlanner, PlanToSampledGoalsMatchesPlanToPoseWithoutSamplingAgain) {
   Q reference = tabletop_goal();
   reference[1] = 0.3;
   const se3::Pose target = planner.scene().robot().tool_pose(reference);
-  const motion::GoalSamplingSettings goal_settings;
+  // IK bounded by its attempt count, not its clock: the two calls compared below must make the same attempts (under
+  // a sanitizer the 0.05 s default stopped one after 37 attempts and the other after 39).
+  motion::GoalSamplingSettings goal_settings;
+  goal_settings.ik.time_limit_s = 30.0;
   const auto samples =
       motion::sample_goal_configurations(planner.scene().robot(), planner.scene(), target, tabletop_start(), goal_settings);
   ASSERT_FALSE(samples.goals.empty()) << samples.message;
