@@ -2,7 +2,7 @@
 //
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
 //          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--csv PATH]
-//          [--grasp-retries N] [--grasp-closure on|off] [--demos DIR] [--quiet] [--min-success-rate R]
+//          [--grasp-retries N] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] [--quiet] [--min-success-rate R]
 //
 // Progress (with an estimate of the time left) goes to stderr; the table, 95% Wilson confidence intervals,
 // failure reasons per method and the median planning time per trial go to stdout.
@@ -75,6 +75,8 @@ struct Options {
   double noise = 0.001;
   int grasp_retries = policy::PolicySettings{}.max_grasp_retries;  ///< PolicySettings::max_grasp_retries
   bool grasp_closure = policy::PolicySettings{}.grasp_closure.enabled;  ///< PolicySettings::grasp_closure.enabled
+  /// world::TrialSettings::planning_fingers: the planner's finger spheres
+  robot::PandaArm::FingerSpheres planning_fingers = world::TrialSettings{}.planning_fingers;
   std::string csv;
   bool quiet = false;
   double min_success_rate = -1.0;  ///< exit 3 when any cell falls below it (for the CI-sized run)
@@ -82,7 +84,7 @@ struct Options {
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--grasp-closure on|off] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -110,6 +112,11 @@ Options parse(int argc, char** argv) {
         const std::string v = value();
         if (v != "on" && v != "off") usage("--grasp-closure must be on or off");
         o.grasp_closure = v == "on";
+      } else if (a == "--finger-spheres") {
+        const std::string v = value();
+        if (v != "panda-md" && v != "finger-box") usage("--finger-spheres must be panda-md or finger-box");
+        o.planning_fingers = v == "panda-md" ? robot::PandaArm::FingerSpheres::kPandaMd
+                                             : robot::PandaArm::FingerSpheres::kFingerBox;
       }
       else if (a == "--csv") o.csv = value();
       else if (a == "--quiet") o.quiet = true;
@@ -175,6 +182,7 @@ int run(const Options& o, const Field& field) {
         settings.policy.seed = seed;
         settings.policy.max_grasp_retries = o.grasp_retries;
         settings.policy.grasp_closure.enabled = o.grasp_closure;
+        settings.planning_fingers = o.planning_fingers;
         const auto result = world::run_trial(task, field, library, settings);
         ++cell.trials;
         cell.successes += result.success;

@@ -326,3 +326,36 @@ TEST_F(PolicyTest, BadInputGetsClearErrors) {
 }
 
 }  // namespace
+
+TEST_F(PolicyTest, AGraspModelsTheFingersWhereTheExecutorsStop) {
+  // The planner models the fingers closed from a grasp to its release, at the gap the observed points between the
+  // pads leave (each point a cloud_radius sphere). That gap must not be narrower than where the executor's fingers
+  // stop on the true mesh (else the planner would clear obstacles the fingers hit), nor much wider (the fingers left
+  // open reach 3 cm past a handle on each side).
+  int grasps = 0;
+  for (std::uint64_t seed = 1000; seed < 1004; ++seed) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    const world::Task task = world::make_task(world::TaskKind::kMugInsertion, seed);
+    const auto trial = world::run_trial(task, *field_, *library_, settings);
+    if (!trial.plan.success) continue;
+    world::Executor executor(task.scene.world, robot::PandaArm(), task.scene.start);
+    for (const auto& segment : trial.plan.segments) {
+      using Kind = policy::PlanSegment<robot::PandaArm::Configuration>::Kind;
+      if (segment.kind != Kind::kCloseGripper) {
+        ASSERT_TRUE(segment.kind != Kind::kOpenGripper) << "a release before the first grasp";
+        ASSERT_TRUE(executor.follow_joint_path(segment.path)) << executor.failure_message();
+        continue;
+      }
+      ASSERT_TRUE(executor.close_gripper()) << executor.failure_message();
+      const double stopped = executor.finger_opening();
+      EXPECT_GE(segment.opening, stopped - 1e-3) << "seed " << seed;
+      EXPECT_LE(segment.opening, stopped + 2.0 * (settings.policy.cloud_radius + settings.policy.grasp_closure.max_offset) + 2e-3)
+          << "seed " << seed;
+      ++grasps;
+      break;
+    }
+  }
+  EXPECT_GE(grasps, 3);
+}

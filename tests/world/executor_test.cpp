@@ -2,6 +2,7 @@
 
 #include <iostream>
 #include <limits>
+#include <random>
 
 #include "nodtamp/world/demonstrations.hpp"
 #include "nodtamp/world/executor.hpp"
@@ -83,6 +84,69 @@ TEST(FingerModel, OffCentreGraspIsAMiss) {
     EXPECT_EQ(ex.status(), ExecutionStatus::kMissedGrasp);
     EXPECT_NE(ex.failure_message().find("off the fingers"), std::string::npos) << ex.failure_message();
   }
+}
+
+// The planner's kFingerBox spheres stand for the executor's finger box: they must cover every point of it (else a
+// plan could put a finger where the executor sees a collision) and reach at most 3.5 mm beyond its inner and outer
+// faces (panda.md's reach 15 mm beyond the outer one).
+TEST(FingerModel, FingerBoxSpheresCoverTheExecutorsFingerAndHugIt) {
+  const ExecutorSettings fingers;
+  for (const double opening : {0.0, 0.023, 0.08}) {
+    const robot::PandaArm arm(se3::Pose::Identity(), opening, robot::PandaArm::FingerSpheres::kFingerBox);
+    std::array<se3::Pose, robot::PandaArm::kNumLinks> links;
+    Rng rng(31);
+    const robot::PandaArm::Configuration q = arm.random_configuration(rng);
+    arm.link_poses(q, links);
+    const se3::Pose& world_T_hand = links[robot::PandaArm::kHand];
+    std::size_t finger_spheres = 0;
+    for (const auto& s : arm.collision_spheres()) finger_spheres += s.link >= robot::PandaArm::kLeftFinger;
+    EXPECT_EQ(finger_spheres, 20u);
+    for (const double side : {1.0, -1.0}) {
+      const int link = side > 0 ? robot::PandaArm::kLeftFinger : robot::PandaArm::kRightFinger;
+      // Box corners and random points, in the hand frame: x in +-width/2, y from opening/2 outwards by the
+      // thickness, z from finger_base along the length.
+      auto box_point = [&](double u, double v, double w) {
+        return Eigen::Vector3d((u - 0.5) * fingers.finger_width, side * (0.5 * opening + v * fingers.finger_thickness),
+                               fingers.finger_base + w * fingers.finger_length);
+      };
+      std::vector<Eigen::Vector3d> points;
+      for (int c = 0; c < 8; ++c) points.push_back(box_point(c & 1, (c >> 1) & 1, (c >> 2) & 1));
+      std::uniform_real_distribution<double> unit(0.0, 1.0);
+      for (int i = 0; i < 2000; ++i) points.push_back(box_point(unit(rng), unit(rng), unit(rng)));
+      double worst_uncovered = 0.0;
+      for (const auto& hand_p : points) {
+        const Eigen::Vector3d world_p = world_T_hand * hand_p;
+        double nearest = std::numeric_limits<double>::infinity();  // distance past the surface of the best sphere
+        for (const auto& s : arm.collision_spheres())
+          if (s.link == link) nearest = std::min(nearest, (links[link] * s.center - world_p).norm() - s.radius);
+        worst_uncovered = std::max(worst_uncovered, nearest);
+      }
+      EXPECT_LE(worst_uncovered, 0.0) << "a point of the finger box lies outside every finger sphere";
+      // How far each sphere reaches beyond each pair of faces: its radius less its centre's distance to the nearer
+      // face. Through the inner and outer faces (hand y) it is 3.5 mm; 4.5 mm along the width, 4.1 mm at the ends.
+      const Eigen::Vector3d lo = box_point(0, 0, 0).cwiseMin(box_point(1, 1, 1));
+      const Eigen::Vector3d hi = box_point(0, 0, 0).cwiseMax(box_point(1, 1, 1));
+      const Eigen::Vector3d reach_limit(0.0045, 0.0035, 0.0041);
+      for (const auto& s : arm.collision_spheres()) {
+        if (s.link != link) continue;
+        const Eigen::Vector3d c = world_T_hand.inverse() * (links[link] * s.center);
+        ASSERT_TRUE((c.array() >= lo.array()).all() && (c.array() <= hi.array()).all()) << "centre outside the box";
+        for (int axis = 0; axis < 3; ++axis)
+          EXPECT_LE(s.radius - std::min(c[axis] - lo[axis], hi[axis] - c[axis]), reach_limit[axis] + 1e-9) << axis;
+      }
+    }
+  }
+  // panda.md's four leave the box's inner corners uncovered: the reason kFingerBox exists.
+  const robot::PandaArm md(se3::Pose::Identity(), 0.04);
+  std::array<se3::Pose, robot::PandaArm::kNumLinks> links;
+  md.link_poses(robot::PandaArm::ready(), links);
+  const Eigen::Vector3d inner_corner =
+      links[robot::PandaArm::kHand] * Eigen::Vector3d(0.5 * fingers.finger_width, 0.02, fingers.finger_base + 0.02);
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const auto& s : md.collision_spheres())
+    if (s.link == robot::PandaArm::kLeftFinger)
+      nearest = std::min(nearest, (links[s.link] * s.center - inner_corner).norm() - s.radius);
+  EXPECT_GT(nearest, 0.0);
 }
 
 TEST(Settling, DropsOntoTheHighestSupportAndDetectsToppling) {

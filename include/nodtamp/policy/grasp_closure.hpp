@@ -68,6 +68,9 @@ struct GraspClosureSettings {
 struct GraspClosure {
   int points = 0;       ///< object points inside the region
   double offset = 0.0;  ///< m, along tool y: the middle of their span (0 when there are none)
+  /// m: max |y| of those points (0 when there are none). Fingers closing symmetrically about the TCP stop no nearer
+  /// to it than this: 2 reach is the narrowest opening that clears the observed points.
+  double reach = 0.0;
   int keep_clear_points = 0;  ///< object points inside the keep_clear boxes
   /// points >= min_points, |offset| <= max_offset and keep_clear_points <= max_keep_clear_points
   bool closes = false;
@@ -94,7 +97,10 @@ inline GraspClosure grasp_closure(const descriptor::Points& object_cloud, const 
     lo = std::min(lo, p.y());
     hi = std::max(hi, p.y());
   }
-  if (out.points > 0) out.offset = 0.5 * (lo + hi);
+  if (out.points > 0) {
+    out.offset = 0.5 * (lo + hi);
+    out.reach = std::max(std::abs(lo), std::abs(hi));
+  }
   out.closes = out.points >= settings.min_points && std::abs(out.offset) <= settings.max_offset &&
                out.keep_clear_points <= settings.max_keep_clear_points;
   return out;

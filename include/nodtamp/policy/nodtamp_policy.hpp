@@ -166,7 +166,10 @@ struct PlanSegment {
   std::vector<Configuration> path;     ///< joint waypoints (motion, interpolation, skill)
   std::vector<se3::Pose> hand_targets; ///< the tracked hand poses (skill, interpolation)
   std::string skill, object;           ///< what it belongs to
-  double opening = 0.0;                ///< m: the finger gap a release opens to (kOpenGripper; 0: fully)
+  /// m. kOpenGripper: the finger gap a release opens to (0: fully). kCloseGripper: the gap the planner expects the
+  /// fingers to stop at on the object's observed points, and models them at until the release (0: not known, the
+  /// fingers stay modelled open).
+  double opening = 0.0;
 };
 
 inline const char* segment_kind_name(int kind) {
@@ -463,8 +466,19 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           if (!close) g.opening = settings.release_opening;
           g.skill = skill_name;
           g.object = object;
-          sim.segments.push_back(g);
           if (close) {
+            // The fingers stop on the object: model them there, not where they were open. Left open (8 cm), they
+            // reach 3 cm past a handle on either side, and the fingertips of a hand carrying a mug by its handle
+            // met the cabinet's cloud in the opening on most insertions that executed cleanly.
+            if constexpr (requires { scene.set_finger_opening(0.0); scene.robot().finger_opening(); }) {
+              if (const auto c = observation.clouds.find(object); c != observation.clouds.end()) {
+                const GraspClosure closure = grasp_closure(c->second, robot.tool_pose(sim.q), settings.grasp_closure);
+                if (closure.points > 0) {
+                  g.opening = std::min(scene.robot().finger_opening(), 2.0 * (closure.reach + settings.cloud_radius));
+                  scene.set_finger_opening(g.opening);
+                }
+              }
+            }
             if (scene.contains(object)) scene.attach_cloud(object, sim.q, settings.hand_link, settings.finger_links);
             sim.held = Attachment{robot.tool_pose(sim.q), std::nullopt};
             sim.held->grasp_roll = sim.grasp_roll;
@@ -481,6 +495,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               sim.just_released = object;
             }
           }
+          sim.segments.push_back(std::move(g));
         };
 
         for (std::size_t i = 0; i < chosen.size() && failure.empty(); ++i) {
@@ -533,32 +548,35 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             adapt_settings.anchor_optimum = slot.grasp ? variants[i].optimum : 0;
             const bool check_closure = slot.grasp && method.grasp_closure && settings.grasp_closure.enabled &&
                                        skill.grasps() && observation.clouds.count(slot.object) > 0;
-            if (check_closure) {
-              const descriptor::Points& object_cloud = observation.clouds.at(slot.object);
-              const GraspClosureSettings& closure = settings.grasp_closure;
-              adapt_settings.anchor_check = [&object_cloud, &closure](const se3::Pose& world_T_tool) {
-                return centred_grasp(object_cloud, world_T_tool, closure);
-              };
-              adapt_settings.anchor_search_offsets = closure_offsets;
-            }
             const std::string key = std::to_string(k) + "|" + slot.object + "|" + slot.target + "|" +
                                     (attachment ? pose_key(attachment->world_T_ee_grasp) : std::string("free")) + "|" +
                                     std::to_string(adapt_settings.anchor_optimum);
             auto cached = adapted_cache.find(key);
             const bool fresh = cached == adapted_cache.end();
-            if (fresh)
+            if (fresh) {
+              if (check_closure) {
+                const descriptor::Points& object_cloud = observation.clouds.at(slot.object);
+                const GraspClosureSettings& closure = settings.grasp_closure;
+                adapt_settings.anchor_check = [&object_cloud, &closure](const se3::Pose& world_T_tool) {
+                  return centred_grasp(object_cloud, world_T_tool, closure);
+                };
+                adapt_settings.anchor_search_offsets = closure_offsets;
+              }
               cached = adapted_cache
                            .emplace(key, adapt_skill(field, shapes.at(slot.object), view, z,
                                                      library.queries.per_skill[static_cast<std::size_t>(k)], attachment,
                                                      world_T_frame, adapt_settings))
                            .first;
+            }
             const AdaptedSkill& adapted = cached->second;
             // Retries go through the optima whose grasp closes (a known miss is futile), or all when none does.
             if (slot.grasp)
               grasp_optima[i] = check_closure && adapted.anchor_passing > 0 ? adapted.anchor_passing : adapted.anchor_optima;
             if (check_closure && fresh && !adapted.anchor_passed)
               plan.log.push_back("  " + skill.name + ": no grasp optimum of '" + slot.object +
-                                 "' closes the fingers on its observed points; using the best match");
+                                 "' closes the fingers on its observed points; using optimum " +
+                                 std::to_string(adapted.anchor_optimum + 1) + " of " +
+                                 std::to_string(adapted.anchor_optima) + " by match cost");
             targets = adapted.world_T_ee;
             gripper = adapted.gripper;
           }

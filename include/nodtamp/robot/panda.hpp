@@ -27,13 +27,31 @@ class PandaArm {
   static constexpr double kFlangeOffset = 0.107;     ///< flange along link7 z
   static constexpr double kTcpOffset = 0.1034;       ///< TCP along hand z
   static constexpr double kFingerJointOffset = 0.0584;  ///< finger joint along hand z
-  static constexpr int kNumSpheres = 59;
+  static constexpr int kNumSpheres = 59;  ///< panda.md's set (FingerSpheres::kPandaMd)
+  static constexpr int kNumArmAndHandSpheres = 55;  ///< links 0..8, the same in both finger models
+
+  /// Which spheres stand for the two fingers (the 55 of links 0..8 are panda.md's in both).
+  enum class FingerSpheres {
+    /// panda.md's 4 (2 per finger, radius 12 mm). They reach 15 mm beyond the outer face of the finger box
+    /// below, and they leave its corners on the inner face uncovered.
+    kPandaMd,
+    /// 10 per finger, radius 9.5 mm, centred on the mid-plane of a finger box 20 x 12 x 54 mm (along hand x, y,
+    /// z) whose inner face is at the finger joint and which starts at the joint: every point of the box lies in a
+    /// sphere, and the spheres reach 3.5 mm beyond its inner and outer faces (4.5 mm along its width). This is the
+    /// finger of the reference world's executor (world/executor.hpp).
+    kFingerBox,
+  };
+  static constexpr int kFingerBoxSpheresPerFinger = 10;
+  static constexpr double kFingerBoxSphereRadius = 0.0095;
 
   /// world_T_base places link0 in the world; finger_opening is the gap between the fingers, in [0, 0.08] m.
-  explicit PandaArm(const se3::Pose& world_T_base = se3::Pose::Identity(), double finger_opening = kMaxFingerOpening) {
+  explicit PandaArm(const se3::Pose& world_T_base = se3::Pose::Identity(), double finger_opening = kMaxFingerOpening,
+                    FingerSpheres fingers = FingerSpheres::kPandaMd)
+      : fingers_(fingers) {
     set_base(world_T_base);
     set_finger_opening(finger_opening);
   }
+  FingerSpheres finger_spheres() const { return fingers_; }
 
   void set_base(const se3::Pose& world_T_base) {
     se3::require_pose(world_T_base, "PandaArm base pose");
@@ -143,8 +161,11 @@ class PandaArm {
 
   Configuration random_configuration(Rng& rng) const { return uniform_in_limits(lower_limits(), upper_limits(), rng); }
 
-  /// The 59 collision spheres of panda.md, each in its link's frame.
-  std::span<const LinkSphere> collision_spheres() const { return spheres(); }
+  /// The collision spheres, each in its link's frame: panda.md's 59, or with FingerSpheres::kFingerBox its 55 of
+  /// links 0..8 followed by 2 x 10 finger spheres. Either way sorted by link.
+  std::span<const LinkSphere> collision_spheres() const {
+    return fingers_ == FingerSpheres::kPandaMd ? spheres() : finger_box_spheres();
+  }
 
   /// Self-collision pairs that are never checked: links within two joints of each other along the chain, the hand
   /// and fingers against each other and against link6/link7 (they touch by construction).
@@ -213,8 +234,33 @@ class PandaArm {
     return table;
   }
 
+  static std::span<const LinkSphere> finger_box_spheres() {
+    constexpr int kCount = kNumArmAndHandSpheres + 2 * kFingerBoxSpheresPerFinger;
+    static const std::array<LinkSphere, kCount> table = [] {
+      std::array<LinkSphere, kCount> out{};
+      const auto md = spheres();
+      for (int i = 0; i < kNumArmAndHandSpheres; ++i) out[i] = md[i];
+      // A 2 x 5 grid over the box's mid-plane (x = +-5 mm, y = 6 mm outwards, z = 5.4 mm + k 10.8 mm): the farthest
+      // box point from its nearest centre is sqrt(5^2 + 6^2 + 5.4^2) = 9.495 mm, inside the 9.5 mm radius.
+      constexpr double kWidth = 0.020, kThickness = 0.012, kLength = 0.054;
+      constexpr int kRows = kFingerBoxSpheresPerFinger / 2;
+      int next = kNumArmAndHandSpheres;
+      for (const int link : {kLeftFinger, kRightFinger}) {
+        const double outwards = link == kLeftFinger ? 1.0 : -1.0;  // the finger frames sit at +-opening/2 along y
+        for (int row = 0; row < kRows; ++row)
+          for (const double x : {-0.25 * kWidth, 0.25 * kWidth})
+            out[next++] = LinkSphere{link,
+                                     Eigen::Vector3d(x, outwards * 0.5 * kThickness, (row + 0.5) * kLength / kRows),
+                                     kFingerBoxSphereRadius};
+      }
+      return out;
+    }();
+    return table;
+  }
+
   se3::Pose world_T_base_ = se3::Pose::Identity();
   double finger_opening_ = kMaxFingerOpening;
+  FingerSpheres fingers_ = FingerSpheres::kPandaMd;
 };
 
 static_assert(Robot<PandaArm>);

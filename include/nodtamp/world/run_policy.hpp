@@ -115,6 +115,10 @@ struct TrialSettings {
   /// A goal object seen with fewer points than this (occluded from every camera) fails the trial before planning:
   /// no descriptor field can place a grasp on a handful of points (the analytic field refuses fewer than 8).
   int min_object_points = 32;
+  /// The spheres the planner models the fingers with: panda.md's (the reference arm's data), or kFingerBox, which
+  /// covers the executor's finger box exactly where panda.md's leave its inner corners out. Side by side over
+  /// Table 1 (docs/policy.md) the two give the same success rates.
+  robot::PandaArm::FingerSpheres planning_fingers = robot::PandaArm::FingerSpheres::kPandaMd;
 };
 
 template <class Configuration>
@@ -141,7 +145,7 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
   out.clouds = observe(task.scene.world, settings.observation);
   out.observe_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   const policy::Observation obs = policy_observation(task.scene.world, out.clouds);
-  const robot::PandaArm arm;
+  const robot::PandaArm arm(se3::Pose::Identity(), robot::PandaArm::kMaxFingerOpening, settings.planning_fingers);
   const auto t1 = Clock::now();
   // An object no camera sees cannot be planned for: a failed trial (plan_task would reject the input).
   std::string unseen;
@@ -160,7 +164,7 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
     out.plan.log.push_back(unseen);
   }
   out.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
-  Executor executor(task.scene.world, arm, task.scene.start);
+  Executor executor(task.scene.world, robot::PandaArm(), task.scene.start);  // its own finger model (a box)
   execute_plan(executor, out.plan);
   const TaskOutcome outcome = evaluate(task, executor);
   out.success = outcome.success;
