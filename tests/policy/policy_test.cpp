@@ -359,3 +359,66 @@ TEST_F(PolicyTest, AGraspModelsTheFingersWhereTheExecutorsStop) {
   }
   EXPECT_GE(grasps, 3);
 }
+
+TEST_F(PolicyTest, AFailedTaskReportsTheBestPlansFailure) {
+  // The plans after the first are fallbacks (a rim grasp for the cabinet mug, which the cabinet's roof refuses): the
+  // reason a user reads is the best plan's, not the last fallback's. The log keeps every plan's.
+  int failed = 0;
+  for (const std::uint64_t seed : {1000u, 1007u, 1010u}) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    const auto trial = world::run_trial(world::make_task(world::TaskKind::kTableClearHard, seed), *field_, *library_, settings);
+    if (trial.plan.success) {
+      EXPECT_TRUE(trial.plan.failure.empty()) << trial.plan.failure;
+      continue;
+    }
+    ASSERT_GT(trial.plan.plans_tried, 1);
+    const std::string prefix = "plan 1 failed: ";
+    const auto first = std::find_if(trial.plan.log.begin(), trial.plan.log.end(),
+                                    [&](const std::string& line) { return line.rfind(prefix, 0) == 0; });
+    ASSERT_NE(first, trial.plan.log.end());
+    EXPECT_EQ(trial.plan.failure.rfind(first->substr(prefix.size()), 0), 0u) << trial.plan.failure;
+    EXPECT_NE(trial.plan.failure.find(std::to_string(trial.plan.plans_tried) + " plans tried"), std::string::npos);
+    ++failed;
+  }
+  EXPECT_GE(failed, 1);
+}
+
+TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
+  // MugInsertion seeds 1033 and 1049 stand the mug far out: after the handle grasp IK cannot follow the straight
+  // lift to its end. Without partial lifts (min_partial_lift beyond the lift) that grasp fails; with them the lift
+  // is kept from where the object is 2 cm up, and the motion planner goes on to the insertion.
+  int kept = 0;
+  for (const std::uint64_t seed : {1033u, 1049u}) {
+    auto run = [&](double min_partial_lift) {
+      world::TrialSettings settings;
+      settings.observation.seed = seed;
+      settings.policy.seed = seed;
+      settings.policy.min_partial_lift = min_partial_lift;
+      return world::run_trial(world::make_task(world::TaskKind::kMugInsertion, seed), *field_, *library_, settings);
+    };
+    auto logged = [](const auto& trial, const std::string& what) {
+      return std::any_of(trial.plan.log.begin(), trial.plan.log.end(),
+                         [&](const std::string& line) { return line.find(what) != std::string::npos; });
+    };
+    const auto strict = run(1.0);
+    const auto partial = run(0.02);
+    EXPECT_FALSE(logged(strict, "stopped"));
+    if (!logged(partial, "the lift after")) continue;
+    ++kept;
+    EXPECT_TRUE(logged(strict, "interpolation of the lift failed"));
+    for (const auto& line : partial.plan.log) {
+      const auto at = line.find("stopped ");
+      if (line.find("the lift after") == std::string::npos || at == std::string::npos) continue;
+      EXPECT_GE(std::stod(line.substr(at + 8)), 0.02) << line;
+    }
+    // The plan goes on from the kept lift: the motion to the next skill is planned.
+    const auto lift_line = std::find_if(partial.plan.log.begin(), partial.plan.log.end(),
+                                        [](const std::string& line) { return line.find("the lift after") != std::string::npos; });
+    EXPECT_TRUE(std::any_of(lift_line, partial.plan.log.end(), [](const std::string& line) {
+      return line.find("motion to handle_grasp_to_cabinet/3") != std::string::npos;
+    }));
+  }
+  EXPECT_GE(kept, 1);
+}

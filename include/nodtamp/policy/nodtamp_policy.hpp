@@ -242,6 +242,9 @@ struct PolicySettings {
   double post_release_retreat = 0.06;
   double lift_height = 0.15;              ///< m: a pick without a target ends by lifting the hand this much
   int lift_steps = 15;
+  /// m: a post-grasp lift that IK cannot follow to its end is kept when it got at least this high (the object is
+  /// off its support, and the motion planner, which checks the held object, takes it on); lower, the plan fails.
+  double min_partial_lift = 0.02;
   int max_plans = 4;                      ///< skill plans tried per placement order
   int max_orders = 2;                     ///< placement orders tried
   int hand_link = 8;                      ///< the link held objects attach to (PandaArm::kHand)
@@ -256,7 +259,9 @@ struct PolicyTimings {
 template <class Configuration>
 struct PolicyPlan {
   bool success = false;
-  std::string failure;  ///< why no plan was found (the last plan's reason)
+  /// Why no plan was found: the first failure of the best plan by skill cost (the later plans are the fallbacks,
+  /// and the last one's failure was often a futile one's), with how many plans were tried. The log has them all.
+  std::string failure;
   std::vector<PlanSegment<Configuration>> segments;
   std::vector<std::string> chosen_skills;  ///< per skeleton slot
   double skill_cost = 0.0;                 ///< the search cost of the chosen plan
@@ -773,7 +778,17 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             lift.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), up, settings.lift_steps);
             lift.skill = "lift";
             lift.object = slot.object;
-            if (track(lift.hand_targets, lift.kind, "the lift", lift.path)) {
+            const bool lifted = track(lift.hand_targets, lift.kind, "the lift", lift.path);
+            // Where IK cannot follow the straight lift to its end (a stretched arm), a lift that got the object
+            // min_partial_lift off its support is kept, and the motion planner takes it on from there.
+            const double height =
+                lift.path.empty() ? 0.0 : robot.tool_pose(lift.path.back()).translation().z() - robot.tool_pose(sim.q).translation().z();
+            if (!lifted && height >= settings.min_partial_lift) {
+              plan.log.push_back("  the lift after " + skill.name + " stopped " + std::to_string(height) + " m up: " +
+                                 failure + "; the motion planner goes on from there");
+              failure.clear();
+            }
+            if (failure.empty()) {
               sim.q = lift.path.back();
               sim.segments.push_back(std::move(lift));
             }
@@ -782,6 +797,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
 
         if (failure.empty()) {
           plan.success = true;
+          plan.failure.clear();  // earlier plans' failures are in the log
           plan.segments = std::move(sim.segments);
           plan.skill_cost = cost;
           for (const auto* s : chosen) plan.chosen_skills.push_back(s->name);
@@ -789,7 +805,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           plan.timings.total_s = seconds_since(t_begin);
           return plan;
         }
-        plan.failure = failure;
+        if (plan.failure.empty()) plan.failure = failure;
         plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " failed: " + failure);
         last_failed_slot = std::max(last_failed_slot, failed_slot);
         // The grasp to vary: the last grasp of the failed slot's object up to the failed slot.
@@ -825,6 +841,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   }
   plan.timings.total_s = seconds_since(t_begin);
   if (plan.failure.empty()) plan.failure = "no skill plan";
+  else if (plan.plans_tried > 1)
+    plan.failure += " (the best plan; " + std::to_string(plan.plans_tried) + " plans tried, the log has each)";
   return plan;
 }
 
