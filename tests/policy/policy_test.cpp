@@ -421,4 +421,23 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
     }));
   }
   EXPECT_GE(kept, 1);
+  // The lift that ends a pick is the goal, never cut short: a planned pick lifts the hand the whole lift_height.
+  // (MugPicking seed 1041 without motion planning stopped 4 cm up when the final lift could be partial, with the
+  // library table1 builds: skills from the cameras' clouds.)
+  const auto camera_library =
+      policy::make_feature_library(*field_, world::skills_from_demonstrations(kDemos, world::ObservationSettings{}));
+  for (const std::uint64_t seed : {1040u, 1041u, 1042u}) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    settings.policy.method = policy::config_of(policy::Method::kOursNoMotionPlanning);
+    const auto pick = world::run_trial(world::make_task(world::TaskKind::kMugPicking, seed), *field_, camera_library, settings);
+    if (!pick.plan.success) continue;
+    const auto& lift = pick.plan.segments.back();
+    ASSERT_EQ(lift.skill, "lift");
+    const robot::PandaArm arm;
+    const double height = arm.tool_pose(lift.path.back()).translation().z() - lift.hand_targets.front().translation().z();
+    EXPECT_NEAR(height, settings.policy.lift_height - settings.policy.lift_height / settings.policy.lift_steps, 2e-3)
+        << "seed " << seed;
+  }
 }

@@ -243,7 +243,8 @@ struct PolicySettings {
   double lift_height = 0.15;              ///< m: a pick without a target ends by lifting the hand this much
   int lift_steps = 15;
   /// m: a post-grasp lift that IK cannot follow to its end is kept when it got at least this high (the object is
-  /// off its support, and the motion planner, which checks the held object, takes it on); lower, the plan fails.
+  /// off its support, and the transition to the next skill, which checks the held object, takes it on); lower, the
+  /// plan fails. Never for the lift that ends a pick (lift_height): that lift is the goal.
   double min_partial_lift = 0.02;
   int max_plans = 4;                      ///< skill plans tried per placement order
   int max_orders = 2;                     ///< placement orders tried
@@ -780,10 +781,11 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             lift.object = slot.object;
             const bool lifted = track(lift.hand_targets, lift.kind, "the lift", lift.path);
             // Where IK cannot follow the straight lift to its end (a stretched arm), a lift that got the object
-            // min_partial_lift off its support is kept, and the motion planner takes it on from there.
+            // min_partial_lift off its support is kept, and the transition to the next skill takes it on from
+            // there. Not the lift that ends a pick: that lift is the goal ("lifted"), and a plan must reach it.
             const double height =
                 lift.path.empty() ? 0.0 : robot.tool_pose(lift.path.back()).translation().z() - robot.tool_pose(sim.q).translation().z();
-            if (!lifted && height >= settings.min_partial_lift) {
+            if (!lifted && !last_of_object && height >= settings.min_partial_lift) {
               plan.log.push_back("  the lift after " + skill.name + " stopped " + std::to_string(height) + " m up: " +
                                  failure + "; the motion planner goes on from there");
               failure.clear();
