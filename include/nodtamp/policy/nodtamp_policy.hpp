@@ -787,7 +787,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                 lift.path.empty() ? 0.0 : robot.tool_pose(lift.path.back()).translation().z() - robot.tool_pose(sim.q).translation().z();
             if (!lifted && !last_of_object && height >= settings.min_partial_lift) {
               plan.log.push_back("  the lift after " + skill.name + " stopped " + std::to_string(height) + " m up: " +
-                                 failure + "; the motion planner goes on from there");
+                                 failure + "; the transition to the next skill goes on from there");
               failure.clear();
             }
             if (failure.empty()) {
