@@ -22,6 +22,13 @@ world::ObservationSettings full_surface() {
   return s;
 }
 
+// Whether a line of the trial's plan log contains `what`.
+template <class Trial>
+bool logged(const Trial& trial, const std::string& what) {
+  return std::any_of(trial.plan.log.begin(), trial.plan.log.end(),
+                     [&](const std::string& line) { return line.find(what) != std::string::npos; });
+}
+
 class PolicyTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -287,10 +294,6 @@ TEST_F(PolicyTest, FailedPlansRetryOtherGraspsAndSkipKnownFailedPrefixes) {
     settings.policy.max_grasp_retries = retries;
     return world::run_trial(world::make_task(kind, seed), *field_, *library_, settings);
   };
-  auto logged = [](const auto& trial, const std::string& what) {
-    return std::any_of(trial.plan.log.begin(), trial.plan.log.end(),
-                       [&](const std::string& line) { return line.find(what) != std::string::npos; });
-  };
   const auto with = run(world::TaskKind::kMugInsertion, 1007, 3);
   const auto without = run(world::TaskKind::kMugInsertion, 1007, 0);
   EXPECT_GT(with.plan.grasp_retries, 0);
@@ -325,7 +328,6 @@ TEST_F(PolicyTest, BadInputGetsClearErrors) {
   EXPECT_THROW(policy::plan_task(arm, robot::PandaArm::ready(), obs, to_nowhere, *field_, *library_), InvalidArgument);
 }
 
-}  // namespace
 
 TEST_F(PolicyTest, AGraspModelsTheFingersWhereTheExecutorsStop) {
   // The planner models the fingers closed from a grasp to its release, at the gap the observed points between the
@@ -386,7 +388,7 @@ TEST_F(PolicyTest, AFailedTaskReportsTheBestPlansFailure) {
 }
 
 TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
-  // MugInsertion seeds 1033 and 1049 stand the mug far out: after the handle grasp IK cannot follow the straight
+  // MugInsertion seeds 1033 and 1049 (with the harness's library): after the handle grasp IK cannot follow the straight
   // lift to its end. Without partial lifts (min_partial_lift beyond the lift) that grasp fails; with them the lift
   // is kept from where the object is 2 cm up, and the motion planner goes on to the insertion.
   int kept = 0;
@@ -397,10 +399,6 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
       settings.policy.seed = seed;
       settings.policy.min_partial_lift = min_partial_lift;
       return world::run_trial(world::make_task(world::TaskKind::kMugInsertion, seed), *field_, *library_, settings);
-    };
-    auto logged = [](const auto& trial, const std::string& what) {
-      return std::any_of(trial.plan.log.begin(), trial.plan.log.end(),
-                         [&](const std::string& line) { return line.find(what) != std::string::npos; });
     };
     const auto strict = run(1.0);
     const auto partial = run(0.02);
@@ -441,3 +439,5 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
         << "seed " << seed;
   }
 }
+
+}  // namespace

@@ -780,7 +780,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             lift.skill = "lift";
             lift.object = slot.object;
             const bool lifted = track(lift.hand_targets, lift.kind, "the lift", lift.path);
-            // Where IK cannot follow the straight lift to its end (a stretched arm), a lift that got the object
+            // Where IK cannot follow the straight lift to its end, a lift that got the object
             // min_partial_lift off its support is kept, and the transition to the next skill takes it on from
             // there. Not the lift that ends a pick: that lift is the goal ("lifted"), and a plan must reach it.
             const double height =
