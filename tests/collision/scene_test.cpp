@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <memory>
 #include <random>
 
 #include "nodtamp/collision/fcl_checker.hpp"
@@ -11,6 +12,8 @@
 
 using namespace nodtamp;
 using collision::Scene;
+using collision::SceneSettings;
+using collision::SphereCloud;
 using robot::PandaArm;
 using Q = PandaArm::Configuration;
 
@@ -170,6 +173,39 @@ TEST(Scene, NamedCloudsAddRemoveAndAllowedContacts) {
   nan(0, 1) = std::nan("");
   EXPECT_THROW(scene.add_cloud("bad", nan, 0.01), InvalidArgument);
   EXPECT_FALSE(scene.contains("bad"));
+}
+
+TEST(Scene, ASharedCloudAnswersAsTheSameCloudBuiltInPlace) {
+  // plan_task builds each observed cloud's distance grid once and shares it between the scenes of its plans.
+  const Q q = PandaArm::ready();
+  std::array<se3::Pose, PandaArm::kNumLinks> T;
+  PandaArm{}.link_poses(q, T);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.08);
+  Eigen::Matrix3Xd points(3, 400);
+  for (int i = 0; i < points.cols(); ++i)
+    points.col(i) = T[PandaArm::kHand].translation() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  Scene<PandaArm> built{PandaArm{}}, shared_a{PandaArm{}}, shared_b{PandaArm{}};
+  built.add_cloud("cloud", points, 0.005);
+  const auto cloud = std::make_shared<const SphereCloud>(points, 0.005, SceneSettings{}.cloud);
+  shared_a.add_cloud("cloud", cloud);
+  shared_b.add_cloud("cloud", cloud);
+  EXPECT_EQ(shared_a.cloud("cloud"), shared_b.cloud("cloud"));  // one grid, not a copy
+  int collisions = 0;
+  std::uniform_real_distribution<double> offset(-0.6, 0.6);
+  for (int trial = 0; trial < 200; ++trial) {
+    Q p = q;
+    for (int j = 0; j < 7; ++j) p[j] += offset(rng);
+    const bool expected = built.valid(p);
+    EXPECT_EQ(shared_a.valid(p), expected);
+    EXPECT_EQ(shared_b.valid(p), expected);
+    collisions += expected ? 0 : 1;
+  }
+  EXPECT_GT(collisions, 0);
+  EXPECT_LT(collisions, 200);
+  shared_a.remove("cloud");  // removing it from one scene leaves the other's
+  EXPECT_TRUE(shared_b.contains("cloud"));
+  EXPECT_THROW(shared_a.add_cloud("null", std::shared_ptr<const SphereCloud>{}), InvalidArgument);
 }
 
 TEST(Scene, HeldObjectMovesWithTheHand) {

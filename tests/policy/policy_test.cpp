@@ -35,16 +35,22 @@ class PolicyTest : public ::testing::Test {
     field_ = new descriptor::AnalyticField();
     library_ = new policy::FeatureLibrary<descriptor::AnalyticField>(
         policy::make_feature_library(*field_, world::skills_from_demonstrations(kDemos, full_surface())));
+    camera_library_ = new policy::FeatureLibrary<descriptor::AnalyticField>(
+        policy::make_feature_library(*field_, world::skills_from_demonstrations(kDemos, world::ObservationSettings{})));
   }
   static void TearDownTestSuite() {
+    delete camera_library_;
     delete library_;
     delete field_;
   }
   static descriptor::AnalyticField* field_;
-  static policy::FeatureLibrary<descriptor::AnalyticField>* library_;
+  static policy::FeatureLibrary<descriptor::AnalyticField>* library_;  ///< demonstrations seen whole
+  /// The harness's library (table1, the demo): demonstrations seen by the cameras, as the seeds below were studied.
+  static policy::FeatureLibrary<descriptor::AnalyticField>* camera_library_;
 };
 descriptor::AnalyticField* PolicyTest::field_ = nullptr;
 policy::FeatureLibrary<descriptor::AnalyticField>* PolicyTest::library_ = nullptr;
+policy::FeatureLibrary<descriptor::AnalyticField>* PolicyTest::camera_library_ = nullptr;
 
 TEST_F(PolicyTest, LibraryHasAGraspAndAPlacementFromEachDemonstration) {
   int grasps = 0, places = 0;
@@ -284,7 +290,7 @@ TEST_F(PolicyTest, MugPickingEndToEndIsSeededAndReproducible) {
   EXPECT_TRUE(a.success) << a.reason;
 }
 
-TEST_F(PolicyTest, FailedPlansRetryOtherGraspsAndSkipKnownFailedPrefixes) {
+TEST_F(PolicyTest, FailedPlansRetryOtherGrasps) {
   // MugInsertion seed 1007: the handle plan fails, and is retried with other grasps (the hand turned, the next
   // grasp optimum) before the rim plan; with max_grasp_retries = 0 it is not. The outcome is seeded either way.
   auto run = [&](world::TaskKind kind, std::uint64_t seed, int retries) {
@@ -301,11 +307,46 @@ TEST_F(PolicyTest, FailedPlansRetryOtherGraspsAndSkipKnownFailedPrefixes) {
   EXPECT_TRUE(logged(with, "retrying plan 1"));
   EXPECT_EQ(without.plan.grasp_retries, 0);
   EXPECT_FALSE(logged(without, "retrying"));
-  // TableClearHard seed 1005: the first order's plans that share the failed cabinet placement are skipped, and the
-  // other order succeeds.
-  const auto hard = run(world::TaskKind::kTableClearHard, 1005, 3);
-  EXPECT_TRUE(logged(hard, "skipped: its first 2 skills failed in an earlier plan"));
-  EXPECT_TRUE(hard.plan.success) << hard.plan.failure;
+}
+
+TEST_F(PolicyTest, ABlockedPlanTriesTheOrderThatMovesTheBlockerFirst) {
+  // TableClearHard seed 1005: mug_b stands where the arm must be to insert mug_a into the cabinet. The plan that
+  // moves mug_a first is blocked by mug_b, so the next plan comes from the order that moves mug_b first (before the
+  // rest of the first order's plans), and it succeeds.
+  world::TrialSettings settings;
+  settings.observation.seed = 1005;
+  settings.policy.seed = 1005;
+  const auto trial =
+      world::run_trial(world::make_task(world::TaskKind::kTableClearHard, 1005), *field_, *camera_library_, settings);
+  ASSERT_TRUE(trial.plan.success) << trial.plan.failure;
+  EXPECT_TRUE(logged(trial, "plan 1 is blocked by 'mug_b'"));
+  EXPECT_TRUE(logged(trial, "next: the placement order that moves 'mug_b' before 'mug_a'"));
+  EXPECT_EQ(trial.plan.plans_tried, 2);
+  ASSERT_FALSE(trial.plan.segments.empty());
+  EXPECT_EQ(trial.plan.segments.front().object, "mug_b");
+}
+
+TEST_F(PolicyTest, KnownFailuresAreSkippedWithoutChangingTheOutcome) {
+  // TableClearHard seed 1000: mug_a's handle grasp hits the table, and its rim grasp cannot enter the cabinet. The
+  // plans that start the same way, and the other order's plans that give mug_a those skills, are skipped; simulated
+  // instead (skip_known_failures off), they fail as predicted, and the outcome is the same.
+  auto run = [&](std::uint64_t seed, bool skip) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    settings.policy.skip_known_failures = skip;
+    return world::run_trial(world::make_task(world::TaskKind::kTableClearHard, seed), *field_, *camera_library_, settings);
+  };
+  const auto skipping = run(1000, true);
+  const auto simulating = run(1000, false);
+  EXPECT_TRUE(logged(skipping, "plan 2 skipped: its first 1 skills failed in an earlier plan"));
+  EXPECT_TRUE(logged(skipping, "plan 5 skipped: its skills for 'mug_a' failed against the fixed scene"));
+  EXPECT_FALSE(logged(simulating, "skipped"));
+  EXPECT_EQ(skipping.success, simulating.success);
+  EXPECT_EQ(skipping.plan.plans_tried, simulating.plan.plans_tried);
+  EXPECT_LT(skipping.plan.grasp_retries, simulating.plan.grasp_retries);
+  // Plan 5 (mug_b first) gives mug_a the handle grasp that failed in plan 1: simulated, it fails on it.
+  EXPECT_TRUE(logged(simulating, "plan 5 failed: skill handle_grasp_to_cabinet/1 collides with the observed scene"));
 }
 
 TEST_F(PolicyTest, BadInputGetsClearErrors) {
@@ -422,8 +463,7 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
   // The lift that ends a pick is the goal, never cut short: a planned pick lifts the hand the whole lift_height.
   // (MugPicking seed 1041 without motion planning stopped 4 cm up when the final lift could be partial, with the
   // library table1 builds: skills from the cameras' clouds.)
-  const auto camera_library =
-      policy::make_feature_library(*field_, world::skills_from_demonstrations(kDemos, world::ObservationSettings{}));
+  const auto& camera_library = *camera_library_;
   for (const std::uint64_t seed : {1040u, 1041u, 1042u}) {
     world::TrialSettings settings;
     settings.observation.seed = seed;

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <string>
@@ -147,7 +148,12 @@ class Scene {
   // ---- obstacles (names are unique across kinds; adding a name that exists replaces it) ---------------------
   /// A point cloud (3 x N, world frame), each point a sphere of the given radius. Empty clouds are free space.
   void add_cloud(const std::string& name, const Eigen::Matrix3Xd& world_points, double radius) {
-    SphereCloud cloud(world_points, radius, settings_.cloud, "point cloud '" + name + "'");
+    add_cloud(name, std::make_shared<const SphereCloud>(world_points, radius, settings_.cloud, "point cloud '" + name + "'"));
+  }
+  /// A cloud built before (world frame), shared rather than copied: scenes rebuilt for many plans over the same
+  /// observation (plan_task) build each distance grid once. The cloud is immutable, so sharing it is thread-safe.
+  void add_cloud(const std::string& name, std::shared_ptr<const SphereCloud> cloud) {
+    if (!cloud) detail::fail("add_cloud: the cloud for '" + name + "' is null");
     remove(name);
     clouds_.push_back({name, std::move(cloud), allowed_mask(name)});
   }
@@ -185,7 +191,7 @@ class Scene {
   /// The obstacle cloud of that name, or nullptr.
   const SphereCloud* cloud(const std::string& name) const {
     const auto* e = find_named(clouds_, name);
-    return e ? &e->cloud : nullptr;
+    return e ? e->cloud.get() : nullptr;
   }
 
   /// Lets robot `link` touch the obstacle `name` (e.g. the fingers and the object being grasped). Kept by name:
@@ -242,8 +248,8 @@ class Scene {
     if (!e) detail::fail("attach_cloud: no obstacle cloud named '" + name + "'");
     require_link(link, "attach_cloud link");
     const se3::Pose link_T_world = se3::inverse(link_pose(q, link));
-    const Eigen::Matrix3Xd link_points = link_T_world * e->cloud.points();
-    const double radius = e->cloud.radius();
+    const Eigen::Matrix3Xd link_points = link_T_world * e->cloud->points();
+    const double radius = e->cloud->radius();
     remove(name);
     attach(name, link_points, radius, link, se3::Pose::Identity(), allowed_links);
   }
@@ -309,7 +315,7 @@ class Scene {
  private:
   struct CloudEntry {
     std::string name;
-    SphereCloud cloud;
+    std::shared_ptr<const SphereCloud> cloud;  ///< shared between copies of the scene: never changed once built
     std::vector<char> allowed;  ///< per robot link: contact allowed
   };
   struct BoxEntry {
@@ -448,7 +454,7 @@ class Scene {
     }
     for (const auto& e : clouds_) {
       if (e.allowed[link]) continue;
-      if (e.cloud.collides(c, r)) {
+      if (e.cloud->collides(c, r)) {
         if constexpr (kReport) *obstacle = e.name;
         return true;
       }
@@ -525,7 +531,7 @@ class Scene {
     }
     for (const auto& e : clouds_) {
       if (e.allowed[link]) continue;
-      if (!e.cloud.surely_free(c, r)) return false;
+      if (!e.cloud->surely_free(c, r)) return false;
     }
     return true;
   }
@@ -593,7 +599,7 @@ class Scene {
         for (std::size_t k = 0; k < boxes_.size(); ++k)
           if (!boxes_[k].allowed[l] && boxes_[k].query.intersects_sphere(bc, br)) box_candidates[nb++] = static_cast<int>(k);
         for (std::size_t k = 0; k < clouds_.size(); ++k)
-          if (!clouds_[k].allowed[l] && !clouds_[k].cloud.surely_free(bc, br)) cloud_candidates[nc++] = static_cast<int>(k);
+          if (!clouds_[k].allowed[l] && !clouds_[k].cloud->surely_free(bc, br)) cloud_candidates[nc++] = static_cast<int>(k);
         if (ns + nb + nc == 0) continue;
         ensure_centers(l);
         for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
@@ -608,7 +614,7 @@ class Scene {
           for (int j = 0; j < nb && !hit; ++j)
             if (boxes_[box_candidates[j]].query.intersects_sphere(c, r)) hit = &boxes_[box_candidates[j]].name;
           for (int j = 0; j < nc && !hit; ++j)
-            if (clouds_[cloud_candidates[j]].cloud.collides(c, r)) hit = &clouds_[cloud_candidates[j]].name;
+            if (clouds_[cloud_candidates[j]].cloud->collides(c, r)) hit = &clouds_[cloud_candidates[j]].name;
           if (hit) {
             if constexpr (kReport) {
               out->kind = Contact::Kind::kObstacle;
@@ -710,7 +716,7 @@ class Scene {
     }
     for (const auto& e : clouds_) {
       if (pair_allowed(held, e.name)) continue;
-      if (!e.cloud.surely_free(c, r)) return false;
+      if (!e.cloud->surely_free(c, r)) return false;
     }
     return true;
   }
@@ -734,7 +740,7 @@ class Scene {
     }
     for (const auto& e : clouds_) {
       if (pair_allowed(held, e.name)) continue;
-      if (e.cloud.collides(c, r)) {
+      if (e.cloud->collides(c, r)) {
         if constexpr (kReport) *obstacle = e.name;
         return true;
       }

@@ -21,10 +21,12 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <memory>
 #include <numbers>
 #include <span>
 #include <optional>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -248,6 +250,11 @@ struct PolicySettings {
   double min_partial_lift = 0.02;
   int max_plans = 4;                      ///< skill plans tried per placement order
   int max_orders = 2;                     ///< placement orders tried
+  /// Skip a skill plan that an earlier failure already rules out (skill-reasoning methods): one that starts with the
+  /// skills of a failed plan up to its failed slot, or one that gives an object the skills that failed against the
+  /// fixed scene alone (fixtures, the table, IK; not another movable object, whose place the order changes). Off,
+  /// every plan the search yields is simulated: slower, with the same outcome on each TableClearHard seed 1000-1049.
+  bool skip_known_failures = true;
   int hand_link = 8;                      ///< the link held objects attach to (PandaArm::kHand)
   std::vector<int> finger_links = {9, 10};  ///< links allowed to touch a held object
   std::uint64_t seed = 0;
@@ -337,36 +344,77 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
     for (int i = 0; i < 12; ++i) key += std::to_string(static_cast<long long>(std::llround(T.matrix()(i % 3, i / 3) * 1e6))) + ",";
     return key;
   };
+  // The observed clouds' distance grids, built once: every simulated plan starts from a scene holding them.
+  std::map<std::string, std::shared_ptr<const collision::SphereCloud>> observed_clouds;
+  for (const auto& [name, cloud] : observation.clouds)
+    observed_clouds.emplace(name, std::make_shared<const collision::SphereCloud>(
+                                      cloud, settings.cloud_radius, settings.scene.cloud, "point cloud '" + name + "'"));
   // One cost object for every order: it encodes each demonstration cloud once.
   planning::SkillTransitionCost<Field> transition(field, library.queries.hand);
   const auto orders = planning::skeleton_orders(goal, std::max(1, settings.max_orders));
-  for (const auto& order : orders) {
-    const planning::Skeleton skeleton = planning::make_skeleton(order, library.skills, observation.categories);
+  const int max_plans = std::max(1, settings.max_plans);
+  // Each placement order's search, made when the order is first tried and resumed where it stopped: an order
+  // blocked by an object it moves later is put behind an order that moves that object first (see below).
+  struct OrderSearch {
+    planning::Skeleton skeleton;
     std::vector<int> sizes;
-    for (const auto& slot : skeleton) sizes.push_back(static_cast<int>(slot.candidates.size()));
-
-    const auto t_search = Clock::now();
-    planning::UniformCostSkillSearch search(
-        sizes,
-        [&](int slot, int a, int b) {
-          const auto& sa = library.skills[static_cast<std::size_t>(skeleton[static_cast<std::size_t>(slot)].candidates[static_cast<std::size_t>(a)])];
-          const auto& sb = library.skills[static_cast<std::size_t>(skeleton[static_cast<std::size_t>(slot) + 1].candidates[static_cast<std::size_t>(b)])];
-          return transition(sa, sb);
-        },
-        {.max_plans = std::max(1, settings.max_plans)});
-    plan.timings.search_s += seconds_since(t_search);
-
+    std::optional<planning::UniformCostSkillSearch> search;
     // Skill prefixes (slots 0..f) of plans that failed at slot f at most, whatever grasp they retried: a later plan
     // that starts with one fails the same way (simulation is deterministic given its skills) and is skipped.
     std::vector<std::vector<int>> failed_prefixes;
-    for (int attempt = 0; attempt < std::max(1, settings.max_plans); ++attempt) {
+    int attempts = 0;
+  };
+  std::vector<std::unique_ptr<OrderSearch>> order_searches(orders.size());
+  std::vector<std::size_t> order_queue(orders.size());
+  for (std::size_t o = 0; o < orders.size(); ++o) order_queue[o] = o;
+  // One object's skills (its slots in plan order, up to the slot that failed) that failed against the fixed scene
+  // alone (fixtures, the table, IK): a plan in any order that gives that object those skills is skipped.
+  struct ObjectNogood {
+    std::string object;
+    std::vector<int> skills;
+  };
+  std::vector<ObjectNogood> object_nogoods;
+  std::set<std::string> movable_objects;
+  for (const auto& p : goal.placements) movable_objects.insert(p.object);
+  while (!order_queue.empty()) {
+    if (!order_searches[order_queue.front()]) {
+      auto created = std::make_unique<OrderSearch>();
+      created->skeleton = planning::make_skeleton(orders[order_queue.front()], library.skills, observation.categories);
+      for (const auto& slot : created->skeleton) created->sizes.push_back(static_cast<int>(slot.candidates.size()));
+      const auto t_search = Clock::now();
+      const planning::Skeleton& sk = created->skeleton;
+      created->search.emplace(
+          created->sizes,
+          [&transition, &library, &sk](int slot, int a, int b) {
+            const auto& sa = library.skills[static_cast<std::size_t>(sk[static_cast<std::size_t>(slot)].candidates[static_cast<std::size_t>(a)])];
+            const auto& sb = library.skills[static_cast<std::size_t>(sk[static_cast<std::size_t>(slot) + 1].candidates[static_cast<std::size_t>(b)])];
+            return transition(sa, sb);
+          },
+          planning::SkillSearchSettings{.max_plans = max_plans});
+      plan.timings.search_s += seconds_since(t_search);
+      order_searches[order_queue.front()] = std::move(created);
+    }
+    OrderSearch& current = *order_searches[order_queue.front()];
+    if (current.attempts >= max_plans) {
+      order_queue.erase(order_queue.begin());
+      continue;
+    }
+    ++current.attempts;
+    const planning::Skeleton& skeleton = current.skeleton;
+    const std::vector<int>& sizes = current.sizes;
+    planning::UniformCostSkillSearch& search = *current.search;
+    std::vector<std::vector<int>>& failed_prefixes = current.failed_prefixes;
+    {  // the next skill plan of this order
       std::vector<int> choice;
       double cost = 0.0;
       const auto t_next = Clock::now();
       if (method.skill_reasoning) {
         const auto best = search.next();
         plan.timings.search_s += seconds_since(t_next);
-        if (!best) break;
+        if (!best) {  // this order has no more plans
+          current.attempts = max_plans;
+          continue;
+        }
         choice = best->choice;
         cost = best->cost;
       } else {
@@ -388,12 +436,28 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       const auto known_failure = std::find_if(failed_prefixes.begin(), failed_prefixes.end(), [&](const auto& prefix) {
         return std::equal(prefix.begin(), prefix.end(), chosen_index.begin());
       });
-      if (known_failure != failed_prefixes.end()) {
+      if (known_failure != failed_prefixes.end() && settings.skip_known_failures) {
         plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " skipped: its first " +
                            std::to_string(known_failure->size()) + " skills failed in an earlier plan");
         continue;
       }
+      const auto known_object_failure = std::find_if(object_nogoods.begin(), object_nogoods.end(), [&](const auto& nogood) {
+        std::vector<int> skills_of_object;
+        for (std::size_t i = 0; i < skeleton.size(); ++i)
+          if (skeleton[i].object == nogood.object) skills_of_object.push_back(chosen_index[i]);
+        return skills_of_object.size() >= nogood.skills.size() &&
+               std::equal(nogood.skills.begin(), nogood.skills.end(), skills_of_object.begin());
+      });
+      if (known_object_failure != object_nogoods.end() && settings.skip_known_failures) {
+        plan.log.push_back("plan " + std::to_string(plan.plans_tried) + " skipped: its skills for '" +
+                           known_object_failure->object + "' failed against the fixed scene in an earlier plan");
+        continue;
+      }
       std::size_t last_failed_slot = 0;
+      // What the failures of this plan (over its grasp retries) ran into, for what to try next.
+      std::string plan_blocked_by, plan_blocked_object;  // see blocked_by below
+      bool touched_movable = false;  // a failure met another movable object, or its cause is unknown
+      std::set<std::string> failing_objects;
 
       // Retries of this skill plan holding an object another way (beyond the paper): the grasp's hand turned half
       // a turn about its approach axis (a grasp reachable either way may leave the placement reachable only one way),
@@ -409,7 +473,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         std::size_t failed_slot = 0;
         // ---- simulate the plan: adapt, plan motions, track; fail fast with a reason.
         collision::Scene<R> scene(robot, settings.scene);
-        for (const auto& [name, cloud] : observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
+        for (const auto& [name, cloud] : observed_clouds) scene.add_cloud(name, cloud);
         for (const auto& [name, box] : observation.boxes) scene.add_box(name, box);
         detail_policy::Simulation<Configuration> sim{q_start, std::nullopt, "", "", se3::Pose::Identity(), {}};
         std::string failure;
@@ -418,6 +482,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         std::string blocked_by;
         auto note_blocker = [&](const collision::Contact& contact, std::size_t slot_index) {
           if (contact.obstacle.empty()) return;
+          if (movable_objects.count(contact.obstacle) && contact.obstacle != skeleton[slot_index].object)
+            touched_movable = true;
           for (std::size_t j = slot_index + 1; j < skeleton.size(); ++j)
             if (skeleton[j].object == contact.obstacle) blocked_by = contact.obstacle;
         };
@@ -659,10 +725,12 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                   note_blocker(*contact, i);
                 }
             }
-            if (keyframe && slot.grasp) scene.add_cloud(slot.object, observation.clouds.at(slot.object), settings.cloud_radius);
+            if (keyframe && slot.grasp) scene.add_cloud(slot.object, observed_clouds.at(slot.object));
             if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
-              scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
+              scene.add_cloud(slot.target, observed_clouds.at(slot.target));
             if (!r.solved()) {
+              // A goal no valid configuration reaches says what it touched (above); a search that gave up does not.
+              if (r.status != motion::PlanStatus::kInvalidGoal) touched_movable = true;
               failure = "motion planning to the start of " + skill.name + " failed: " + motion::to_string(r.status) +
                         (r.message.empty() ? "" : " (" + r.message + ")");
             } else {
@@ -732,7 +800,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                   note_blocker(*contact, i);
                   break;
                 }
-              if (near_release) scene.add_cloud(slot.target, observation.clouds.at(slot.target), settings.cloud_radius);
+              if (near_release) scene.add_cloud(slot.target, observed_clouds.at(slot.target));
               if (!failure.empty()) break;
             }
             sim.q = one.back();
@@ -814,9 +882,12 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         std::optional<std::size_t> varied;
         for (std::size_t j = 0; j <= failed_slot && j < skeleton.size(); ++j)
           if (skeleton[j].grasp && skeleton[j].object == skeleton[failed_slot].object) varied = j;
+        failing_objects.insert(skeleton[failed_slot].object);
         if (!blocked_by.empty()) {
           plan.log.push_back("  plan " + std::to_string(plan.plans_tried) + " is blocked by '" + blocked_by +
                              "', which it moves later: no grasp retries");
+          plan_blocked_by = blocked_by;
+          plan_blocked_object = skeleton[failed_slot].object;
           break;
         }
         if (!varied || !method.replan_on_failure || retry >= settings.max_grasp_retries) break;
@@ -835,8 +906,34 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                            " held " + (v.roll == 1 ? "with the hand turned" : v.roll == 0 ? "with the hand as adapted" : "as IK allows") +
                            ", grasp optimum " + std::to_string(v.optimum + 1) + " of " + std::to_string(grasp_optima[*varied]));
       }
-      if (method.skill_reasoning)
+      if (method.skill_reasoning) {
         failed_prefixes.emplace_back(chosen_index.begin(), chosen_index.begin() + static_cast<std::ptrdiff_t>(last_failed_slot) + 1);
+        // A failure of one object's skills that met only the fixed scene does not depend on where the other objects
+        // are, so it holds in every order (the rim grasp that cannot enter the cabinet, tried again after the other
+        // mug has moved, failed the same way on every TableClearHard seed that tried it).
+        if (!touched_movable && plan_blocked_by.empty() && failing_objects.size() == 1) {
+          ObjectNogood nogood{*failing_objects.begin(), {}};
+          for (std::size_t j = 0; j <= last_failed_slot && j < skeleton.size(); ++j)
+            if (skeleton[j].object == nogood.object) nogood.skills.push_back(chosen_index[j]);
+          object_nogoods.push_back(std::move(nogood));
+        }
+      }
+      // Blocked by an object this order moves later: the order that moves it first comes next, and this order
+      // resumes after it.
+      if (!plan_blocked_by.empty() && method.replan_on_failure) {
+        auto position_of = [&](std::size_t o, const std::string& object) {
+          const auto& order = orders[o];
+          return std::find_if(order.begin(), order.end(), [&](const auto& p) { return p.object == object; }) - order.begin();
+        };
+        const auto remedy = std::find_if(order_queue.begin() + 1, order_queue.end(), [&](std::size_t o) {
+          return position_of(o, plan_blocked_by) < position_of(o, plan_blocked_object);
+        });
+        if (remedy != order_queue.end()) {
+          plan.log.push_back("  next: the placement order that moves '" + plan_blocked_by + "' before '" +
+                             plan_blocked_object + "'");
+          std::rotate(order_queue.begin(), remedy, remedy + 1);
+        }
+      }
       if (!method.replan_on_failure) break;
     }
     if (!method.replan_on_failure) break;
