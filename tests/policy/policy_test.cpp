@@ -349,6 +349,20 @@ TEST_F(PolicyTest, KnownFailuresAreSkippedWithoutChangingTheOutcome) {
   EXPECT_TRUE(logged(simulating, "plan 5 failed: skill handle_grasp_to_cabinet/1 collides with the observed scene"));
 }
 
+TEST_F(PolicyTest, AGraspApproachesFromAGoalWhoseWayInClearsTheScene) {
+  // MugInsertion seeds 1004, 1021 and 1048 (the harness's library): the first goal configuration IK found for the
+  // handle grasp swept the forearm (link 5) through the table on the way in, and every retry failed so. Goals whose
+  // approach, tracked up to the closing step, clears the scene now come first: the plans hold and execute.
+  for (const std::uint64_t seed : {1004u, 1021u, 1048u}) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    const auto trial = world::run_trial(world::make_task(world::TaskKind::kMugInsertion, seed), *field_, *camera_library_, settings);
+    EXPECT_TRUE(trial.success) << "seed " << seed << ": " << trial.reason;
+    EXPECT_FALSE(logged(trial, "link 5 (sphere 18) collides with 'table_0'")) << "seed " << seed;
+  }
+}
+
 TEST_F(PolicyTest, BadInputGetsClearErrors) {
   const robot::PandaArm arm;
   policy::Observation obs;

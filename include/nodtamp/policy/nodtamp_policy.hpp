@@ -510,19 +510,25 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           return true;
         };
 
-        // Whether IK can follow `targets` (with the straight sub-steps of step 3) from q, collisions aside.
-        auto can_track = [&](Configuration q, const std::vector<se3::Pose>& targets) -> bool {
+        // Whether IK can follow `targets` (with the straight sub-steps of step 3) from q: kUntrackable, or trackable
+        // and whether the arm clears the scene up to target `checked_steps` (exclusive; the caller allows the
+        // contacts the skill makes there).
+        enum class Tracking { kUntrackable, kCollides, kClear };
+        auto can_track = [&](Configuration q, const std::vector<se3::Pose>& targets, std::size_t checked_steps) {
+          bool clear = true;
           for (std::size_t t = 1; t < targets.size(); ++t) {
             const std::vector<se3::Pose> sub = detail_policy::tracking_substeps(targets[t - 1], targets[t]);
             for (std::size_t j = 0; j < sub.size(); ++j) {
               auto ik = settings.tracking_ik;
               ik.seed = settings.seed + j;
               const auto r = robot::solve_ik(robot, sub[j], ik, q);
-              if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step) return false;
+              if (!r.solved() || (r.q - q).cwiseAbs().maxCoeff() > settings.max_tracking_joint_step)
+                return Tracking::kUntrackable;
               q = r.q;
+              if (clear && t < checked_steps && scene.first_contact(q)) clear = false;
             }
           }
-          return true;
+          return clear ? Tracking::kClear : Tracking::kCollides;
         };
 
         // A gripper event at the current configuration: the segment so far ends, the fingers move, and the scene
@@ -685,29 +691,60 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               sim.grasp_roll = half_turn;
               plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (retry)");
             }
+            // A grasp's approach, up to the step the fingers close, must also clear the scene from the goal: of two
+            // goal configurations that reach the same first pose, one may sweep the forearm through the table on the
+            // way in and the other not (MugInsertion seeds 1004, 1021 and 1048 failed so, with link 5 in the table).
+            std::size_t approach_steps = 0;
+            if (slot.grasp && settings.check_skill_collisions)
+              while (approach_steps < gripper.size() && gripper[approach_steps] >= 0.5) ++approach_steps;
+            approach_steps = std::min(approach_steps, targets.size());
+            auto allow_grasped = [&](bool allowed) {
+              if (approach_steps == 0 || !scene.contains(slot.object) || scene.holds(slot.object)) return;
+              scene.allow_contact(slot.object, settings.hand_link, allowed);
+              for (int l : settings.finger_links) scene.allow_contact(slot.object, l, allowed);
+            };
+            struct Goals {
+              std::vector<Configuration> clear, trackable, untrackable;
+            };
+            auto sort_goals = [&](const std::vector<Configuration>& sampled, const std::vector<se3::Pose>& skill_targets) {
+              Goals sorted;
+              allow_grasped(true);
+              for (const auto& g : sampled) {
+                const Tracking tracking = can_track(g, skill_targets, approach_steps);
+                (tracking == Tracking::kClear      ? sorted.clear
+                 : tracking == Tracking::kCollides ? sorted.trackable
+                                                   : sorted.untrackable)
+                    .push_back(g);
+              }
+              allow_grasped(false);
+              return sorted;
+            };
             auto samples = motion::sample_goal_configurations(scene.robot(), scene, targets.front(), sim.q, goals);
-            std::vector<Configuration> trackable, untrackable;
-            for (const auto& g : samples.goals) (can_track(g, targets) ? trackable : untrackable).push_back(g);
-            if (roll < 0 && trackable.empty() && slot.grasp && settings.use_hand_symmetry && scene.valid(sim.q)) {
+            Goals sorted = sort_goals(samples.goals, targets);
+            if (roll < 0 && sorted.clear.empty() && slot.grasp && settings.use_hand_symmetry && scene.valid(sim.q)) {
               std::vector<se3::Pose> turned;
               for (const auto& T : targets) turned.push_back(T * half_turn);
               const auto turned_samples =
                   motion::sample_goal_configurations(scene.robot(), scene, turned.front(), sim.q, goals);
-              std::vector<Configuration> turned_trackable;
-              for (const auto& g : turned_samples.goals)
-                if (can_track(g, turned)) turned_trackable.push_back(g);
-              if (!turned_trackable.empty()) {
-                plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (IK cannot "
-                                   "follow the skill the other way)");
+              Goals turned_sorted = sort_goals(turned_samples.goals, turned);
+              const bool cannot_follow = sorted.trackable.empty() && !turned_sorted.trackable.empty();
+              if (!turned_sorted.clear.empty() || cannot_follow) {
+                plan.log.push_back("  " + skill.name + ": hand turned half a turn about its approach axis (" +
+                                   (turned_sorted.clear.empty() ? "IK cannot follow the skill the other way"
+                                                                : "its approach clears the scene, the other way's does not") +
+                                   ")");
                 targets = std::move(turned);
-                trackable = std::move(turned_trackable);
+                sorted = std::move(turned_sorted);
                 samples = turned_samples;
                 sim.grasp_roll = half_turn;
               }
             }
             if (slot.grasp) executed_roll[i] = sim.grasp_roll.isApprox(se3::Pose::Identity()) ? 0 : 1;
+            const std::vector<Configuration>& preferred = !sorted.clear.empty()       ? sorted.clear
+                                                          : !sorted.trackable.empty() ? sorted.trackable
+                                                                                      : sorted.untrackable;
             r = motion::plan_to_sampled_goals(scene.robot(), scene, sim.q, targets.front(), samples,
-                                              std::span<const Configuration>(trackable.empty() ? untrackable : trackable), rrt);
+                                              std::span<const Configuration>(preferred), rrt);
             if (!released.empty() && scene.contains(released)) {
               scene.allow_contact(released, settings.hand_link, false);
               for (int l : settings.finger_links) scene.allow_contact(released, l, false);
