@@ -947,8 +947,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
         failed_prefixes.emplace_back(chosen_index.begin(), chosen_index.begin() + static_cast<std::ptrdiff_t>(last_failed_slot) + 1);
         // A failure of one object's skills that met only the fixed scene does not depend on where the other objects
         // are, so it holds in every order (the rim grasp that cannot enter the cabinet, tried again after the other
-        // mug has moved, failed the same way on every TableClearHard seed that tried it).
-        if (!touched_movable && plan_blocked_by.empty() && failing_objects.size() == 1) {
+        // mug has moved, failed the same way on every TableClearHard seed that tried it). Not without motion
+        // planning: a straight transition starts wherever the hand was, which the order changes.
+        if (method.motion_planning && !touched_movable && plan_blocked_by.empty() && failing_objects.size() == 1) {
           ObjectNogood nogood{*failing_objects.begin(), {}};
           for (std::size_t j = 0; j <= last_failed_slot && j < skeleton.size(); ++j)
             if (skeleton[j].object == nogood.object) nogood.skills.push_back(chosen_index[j]);
