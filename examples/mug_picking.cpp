@@ -3,6 +3,7 @@
 //
 //   mug_picking [--seed S] [--out DIR]      writes DIR/mug_picking.svg and DIR/mug_picking.html
 #include <cstdio>
+#include <filesystem>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -54,8 +55,9 @@ int main(int argc, char** argv) {
     for (const auto& e : trial.trace) std::printf("  step %5d: %s\n", e.step, e.what.c_str());
     std::printf("Outcome: %s (%s)\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str());
     const viz::PlanPicture picture = world::picture_of(task, trial, "Ours");
-    std::ofstream(out_dir + "/mug_picking.svg") << viz::render_svg(picture);
-    std::ofstream(out_dir + "/mug_picking.html") << viz::render_html(picture);
+    std::filesystem::create_directories(out_dir);  // --out may name a folder not made yet
+    viz::save_page(out_dir + "/mug_picking.svg", viz::render_svg(picture));
+    viz::save_page(out_dir + "/mug_picking.html", viz::render_html(picture));
     std::printf("Pictures: %s/mug_picking.svg, %s/mug_picking.html\n", out_dir.c_str(), out_dir.c_str());
     return 0;  // a failed trial is a result, not an error of the example
   } catch (const std::exception& e) {

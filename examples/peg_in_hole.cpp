@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -137,7 +138,8 @@ int main(int argc, char** argv) {
         pic.path.push_back({"skill", "insert", {}});
         for (const auto& T : insert.world_T_ee) pic.path.back().points.push_back(T.translation());
         pic.key_frames = {world_T_grasp.translation(), released.translation()};
-        std::ofstream(out_dir + "/peg_in_hole.html") << viz::render_html(pic);
+        std::filesystem::create_directories(out_dir);  // --out may name a folder not made yet
+        viz::save_page(out_dir + "/peg_in_hole.html", viz::render_html(pic));
       }
     }
     std::printf("\nPicture: %s/peg_in_hole.html\n", out_dir.c_str());

@@ -3,6 +3,7 @@
 //
 //   table_clear [--seed S] [--out DIR]      writes DIR/table_clear.svg and DIR/table_clear.html
 #include <cstdio>
+#include <filesystem>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -55,8 +56,9 @@ int main(int argc, char** argv) {
     for (const auto& e : trial.trace) std::printf("  step %5d: %s\n", e.step, e.what.c_str());
     std::printf("Outcome: %s (%s)\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str());
     const viz::PlanPicture picture = world::picture_of(task, trial, "Ours");
-    std::ofstream(out_dir + "/table_clear.svg") << viz::render_svg(picture);
-    std::ofstream(out_dir + "/table_clear.html") << viz::render_html(picture);
+    std::filesystem::create_directories(out_dir);  // --out may name a folder not made yet
+    viz::save_page(out_dir + "/table_clear.svg", viz::render_svg(picture));
+    viz::save_page(out_dir + "/table_clear.html", viz::render_html(picture));
     std::printf("Pictures: %s/table_clear.svg, %s/table_clear.html\n", out_dir.c_str(), out_dir.c_str());
     return 0;  // a failed trial is a result, not an error of the example
   } catch (const std::exception& e) {

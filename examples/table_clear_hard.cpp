@@ -4,6 +4,7 @@
 //
 //   table_clear_hard [--seed S] [--out DIR]
 #include <cstdio>
+#include <filesystem>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -57,8 +58,9 @@ int main(int argc, char** argv) {
     const viz::PlanPicture picture = world::picture_of(task, trial, "Ours");
     const std::string svg_path = out_dir + "/table_clear_hard.svg";
     const std::string html_path = out_dir + "/table_clear_hard.html";
-    std::ofstream(svg_path) << viz::render_svg(picture);
-    std::ofstream(html_path) << viz::render_html(picture);  // interactive 3D: open it in any browser
+    std::filesystem::create_directories(out_dir);  // --out may name a folder not made yet
+    viz::save_page(svg_path, viz::render_svg(picture));
+    viz::save_page(html_path, viz::render_html(picture));  // interactive 3D: open it in any browser
     std::printf("Pictures: %s, %s\n", svg_path.c_str(), html_path.c_str());
     return 0;  // the outcome is printed above; a failed trial is a result, not an error of the example
   } catch (const std::exception& e) {

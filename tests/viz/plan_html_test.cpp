@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 
 #include "nodtamp/viz/plan_html.hpp"
@@ -43,6 +46,24 @@ viz::PlanPicture sample_picture() {
   pic.failure = Eigen::Vector3d(0.5, -0.3, 0.1);
   pic.failure_text = "finger with 'bin'";
   return pic;
+}
+
+TEST(SavePage, WritesThePageOrNamesThePathItCannotWrite) {
+  // The examples print where their pictures are: a page that was not saved must be an error, not a silent loss.
+  const std::string path = ::testing::TempDir() + "nodtamp_save_page_test.html";
+  viz::save_page(path, "<p>page</p>");
+  std::ifstream in(path);
+  std::stringstream read;
+  read << in.rdbuf();
+  EXPECT_EQ(read.str(), "<p>page</p>");
+  std::remove(path.c_str());
+  const std::string missing = ::testing::TempDir() + "nodtamp_no_such_folder/page.svg";
+  try {
+    viz::save_page(missing, "x");
+    ADD_FAILURE() << "no error for a folder that does not exist";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+  }
 }
 
 TEST(PlanHtml, IsOneSelfContainedDocument) {

@@ -9,12 +9,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "nodtamp/common.hpp"
 
 namespace nodtamp::viz {
 
@@ -62,6 +65,16 @@ inline std::string escape(const std::string& s) {
 }  // namespace detail_svg
 
 /// The SVG document for a picture: two panels side by side, a legend and the subtitle lines.
+/// Writes a rendered page (render_svg, render_html) to `path`; throws FileError naming the path when it cannot be
+/// opened (a missing folder, no permission) or written, so that a picture is never reported that was not saved.
+inline void save_page(const std::string& path, const std::string& page) {
+  std::ofstream os(path, std::ios::binary | std::ios::trunc);
+  if (!os) throw FileError("nodtamp: cannot open '" + path + "' for writing");
+  os << page;
+  os.flush();
+  if (!os) throw FileError("nodtamp: writing '" + path + "' failed");
+}
+
 inline std::string render_svg(const PlanPicture& pic) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
