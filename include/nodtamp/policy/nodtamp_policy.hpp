@@ -253,7 +253,8 @@ struct PolicySettings {
   /// Skip a skill plan that an earlier failure already rules out (skill-reasoning methods): one that starts with the
   /// skills of a failed plan up to its failed slot, or one that gives an object the skills that failed against the
   /// fixed scene alone (fixtures, the table, IK; not another movable object, whose place the order changes). Off,
-  /// every plan the search yields is simulated: slower, with the same outcome on each TableClearHard seed 1000-1049.
+  /// every plan the search yields is simulated: slower, with the same outcome on each TableClearHard seed 1000-1049
+  /// (commit 2ef8c04, the harness's settings).
   bool skip_known_failures = true;
   int hand_link = 8;                      ///< the link held objects attach to (PandaArm::kHand)
   std::vector<int> finger_links = {9, 10};  ///< links allowed to touch a held object
@@ -946,8 +947,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
       if (method.skill_reasoning) {
         failed_prefixes.emplace_back(chosen_index.begin(), chosen_index.begin() + static_cast<std::ptrdiff_t>(last_failed_slot) + 1);
         // A failure of one object's skills that met only the fixed scene does not depend on where the other objects
-        // are, so it holds in every order (the rim grasp that cannot enter the cabinet, tried again after the other
-        // mug has moved, failed the same way on every TableClearHard seed that tried it). Not without motion
+        // are, so it holds in every order (on TableClearHard seed 1000 the rim grasp that cannot enter the cabinet,
+        // tried again after the other mug had moved, failed the same way). Not without motion
         // planning: a straight transition starts wherever the hand was, which the order changes.
         if (method.motion_planning && !touched_movable && plan_blocked_by.empty() && failing_objects.size() == 1) {
           ObjectNogood nogood{*failing_objects.begin(), {}};
