@@ -2,7 +2,7 @@
 //
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
 //          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--csv PATH]
-//          [--grasp-retries N] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] [--quiet] [--min-success-rate R]
+//          [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] [--quiet] [--min-success-rate R]
 //
 // Progress (with an estimate of the time left) goes to stderr; the table, 95% Wilson confidence intervals,
 // failure reasons per method and the median planning time per trial go to stdout.
@@ -74,6 +74,10 @@ struct Options {
   std::uint64_t mug_set = 0;  ///< world::TaskSettings::mug_set: 0 = test mugs 1..9, s > 0 = mugs 9s+1..9s+9
   double noise = 0.001;
   int grasp_retries = policy::PolicySettings{}.max_grasp_retries;  ///< PolicySettings::max_grasp_retries
+  double smoothing = policy::PolicySettings{}.cloud_smoothing.radius;  ///< PolicySettings::cloud_smoothing.radius
+  double cloud_radius = policy::PolicySettings{}.cloud_radius;         ///< PolicySettings::cloud_radius
+  double overlap_sigmas = policy::PolicySettings{}.noise_overlap_sigmas;  ///< PolicySettings::noise_overlap_sigmas
+  bool skill_collisions = policy::PolicySettings{}.check_skill_collisions;  ///< PolicySettings::check_skill_collisions
   bool grasp_closure = policy::PolicySettings{}.grasp_closure.enabled;  ///< PolicySettings::grasp_closure.enabled
   /// world::TrialSettings::planning_fingers: the planner's finger spheres
   robot::PandaArm::FingerSpheres planning_fingers = world::TrialSettings{}.planning_fingers;
@@ -84,7 +88,7 @@ struct Options {
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -108,6 +112,14 @@ Options parse(int argc, char** argv) {
       else if (a == "--mug-set") o.mug_set = std::stoull(value());
       else if (a == "--noise") o.noise = std::stod(value());
       else if (a == "--grasp-retries") o.grasp_retries = std::stoi(value());
+      else if (a == "--smoothing") o.smoothing = std::stod(value());
+      else if (a == "--cloud-radius") o.cloud_radius = std::stod(value());
+      else if (a == "--overlap-sigmas") o.overlap_sigmas = std::stod(value());
+      else if (a == "--skill-collisions") {
+        const std::string v = value();
+        if (v != "on" && v != "off") usage("--skill-collisions must be on or off");
+        o.skill_collisions = v == "on";
+      }
       else if (a == "--grasp-closure") {
         const std::string v = value();
         if (v != "on" && v != "off") usage("--grasp-closure must be on or off");
@@ -130,6 +142,9 @@ Options parse(int argc, char** argv) {
   if (o.views < 1 || o.views > 4) usage("--views must be 1 to 4");
   if (!(o.noise >= 0.0)) usage("--noise must be >= 0");
   if (o.grasp_retries < 0) usage("--grasp-retries must be >= 0");
+  if (!(o.smoothing >= 0.0) || !std::isfinite(o.smoothing)) usage("--smoothing must be >= 0 metres");
+  if (!(o.cloud_radius > 0.0) || !std::isfinite(o.cloud_radius)) usage("--cloud-radius must be > 0 metres");
+  if (!(o.overlap_sigmas >= 0.0) || !std::isfinite(o.overlap_sigmas)) usage("--overlap-sigmas must be >= 0");
   if (o.field != "analytic" && o.field != "neural") usage("--field must be analytic or neural");
   for (const auto& t : o.tasks) if (!kPaper.count(t)) usage(("unknown task " + t).c_str());
   for (const auto& m : o.methods) if (!kPaper.at("MugPicking").count(m)) usage(("unknown method " + m).c_str());
@@ -182,6 +197,10 @@ int run(const Options& o, const Field& field) {
         settings.policy.seed = seed;
         settings.policy.max_grasp_retries = o.grasp_retries;
         settings.policy.grasp_closure.enabled = o.grasp_closure;
+        settings.policy.cloud_smoothing.radius = o.smoothing;
+        settings.policy.cloud_radius = o.cloud_radius;
+        settings.policy.noise_overlap_sigmas = o.overlap_sigmas;
+        settings.policy.check_skill_collisions = o.skill_collisions;
         settings.planning_fingers = o.planning_fingers;
         const auto result = world::run_trial(task, field, library, settings);
         ++cell.trials;

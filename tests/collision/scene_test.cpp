@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -242,6 +243,79 @@ TEST(Scene, HeldObjectMovesWithTheHand) {
   EXPECT_TRUE(scene.contains("mug"));
   EXPECT_LT((scene.cloud("mug")->points() - mug).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_THROW(scene.detach_to_world("mug", q), InvalidArgument);
+}
+
+TEST(Scene, HeldOverlapShiftsTheContactDistanceByItsDepth) {
+  // A one-point held probe 4 cm below the TCP and a one-point obstacle below it at distance d (clear of the fingers):
+  // the smallest valid d shrinks by exactly the allowed overlap, for that pair only.
+  Scene<PandaArm> scene{PandaArm{}};
+  const Q q = PandaArm::ready();
+  const Eigen::Vector3d probe = scene.robot().tool_pose(q).translation() - Eigen::Vector3d(0, 0, 0.04);
+  scene.add_cloud("probe", Eigen::Matrix3Xd(probe), 0.005);
+  scene.attach_cloud("probe", q, PandaArm::kHand, {PandaArm::kHand, PandaArm::kLeftFinger, PandaArm::kRightFinger});
+  auto valid_at = [&](const std::string& obstacle, double d) {
+    scene.add_cloud(obstacle, Eigen::Matrix3Xd(probe - Eigen::Vector3d(0, 0, d)), 0.005);
+    const bool valid = scene.valid(q);
+    scene.remove(obstacle);
+    return valid;
+  };
+  auto contact_distance = [&](const std::string& obstacle) {  // bisection: invalid below, valid above
+    double lo = 0.0, hi = 0.05;
+    EXPECT_FALSE(valid_at(obstacle, lo));
+    EXPECT_TRUE(valid_at(obstacle, hi));
+    for (int i = 0; i < 40; ++i) (valid_at(obstacle, 0.5 * (lo + hi)) ? hi : lo) = 0.5 * (lo + hi);
+    return hi;
+  };
+  const double full = contact_distance("table");
+  EXPECT_GT(full, 0.009);  // at least the two 5 mm point radii, less rounding of the cover
+  scene.set_held_overlap("probe", "table", 0.004);
+  EXPECT_DOUBLE_EQ(scene.held_overlap("probe", "table"), 0.004);
+  EXPECT_NEAR(contact_distance("table"), full - 0.004, 1e-9);
+  EXPECT_NEAR(contact_distance("shelf"), full, 1e-9);  // another obstacle: the full check
+  // Deeper than both radii: no distance collides (the probe's centre on the obstacle's point is allowed).
+  scene.set_held_overlap("probe", "table", full + 0.01);
+  EXPECT_TRUE(valid_at("table", 0.0));
+  scene.set_held_overlap("probe", "table", 0.0);
+  EXPECT_DOUBLE_EQ(scene.held_overlap("probe", "table"), 0.0);
+  EXPECT_NEAR(contact_distance("table"), full, 1e-9);
+  EXPECT_THROW(scene.set_held_overlap("probe", "table", -0.001), InvalidArgument);
+  EXPECT_THROW(scene.set_held_overlap("probe", "table", std::numeric_limits<double>::quiet_NaN()), InvalidArgument);
+  EXPECT_THROW(scene.set_held_overlap("probe", "table", std::numeric_limits<double>::infinity()), InvalidArgument);
+}
+
+TEST(Scene, LinkOverlapIsASmallerPointRadius) {
+  // Each link sphere's reach to a cloud point is r_sphere + r_point - overlap: with the same overlap t on every link,
+  // a cloud of point radius r answers as the same cloud of radius r - t without overlap, point by point around the
+  // hand (where the fingers, the hand and link 7 meet it).
+  Scene<PandaArm> with_overlap{PandaArm{}}, smaller_points{PandaArm{}};
+  const Q q = PandaArm::ready();
+  const Eigen::Vector3d tcp = with_overlap.robot().tool_pose(q).translation();
+  for (int l = 0; l < with_overlap.robot().num_links(); ++l) with_overlap.set_link_overlap("probe", l, 0.003);
+  EXPECT_DOUBLE_EQ(with_overlap.link_overlap("probe", PandaArm::kLeftFinger), 0.003);
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-0.08, 0.08);
+  int agree = 0, collide = 0, differ_from_full = 0;
+  Scene<PandaArm> full{PandaArm{}};
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Matrix3Xd point = tcp + Eigen::Vector3d(u(rng), u(rng), u(rng) + 0.06);
+    with_overlap.add_cloud("probe", point, 0.005);  // kept by name: applies to a cloud added after it was set
+    smaller_points.add_cloud("probe", point, 0.002);
+    full.add_cloud("probe", point, 0.005);
+    const bool valid = with_overlap.valid(q);
+    agree += valid == smaller_points.valid(q);
+    collide += !valid;
+    differ_from_full += valid != full.valid(q);
+  }
+  EXPECT_EQ(agree, 200);
+  EXPECT_GT(collide, 20) << "too few points near the robot to tell";
+  EXPECT_GT(differ_from_full, 0) << "the overlap changed nothing";
+  // Another cloud's name: the full check.
+  for (int l = 0; l < with_overlap.robot().num_links(); ++l) with_overlap.set_link_overlap("probe", l, 0.0);
+  EXPECT_DOUBLE_EQ(with_overlap.link_overlap("probe", PandaArm::kLeftFinger), 0.0);
+  EXPECT_THROW(with_overlap.set_link_overlap("probe", PandaArm::kHand, -1e-3), InvalidArgument);
+  EXPECT_THROW(with_overlap.set_link_overlap("probe", PandaArm::kHand, std::numeric_limits<double>::quiet_NaN()),
+               InvalidArgument);
+  EXPECT_THROW(with_overlap.set_link_overlap("probe", 1000, 0.001), InvalidArgument);
 }
 
 TEST(Scene, HeldObjectAgainstTheArm) {

@@ -132,6 +132,7 @@ class Scene {
         if (!robot_.self_collision_excluded(links_with_spheres_[i], links_with_spheres_[j]))
           self_pairs_.emplace_back(links_with_spheres_[i], links_with_spheres_[j]);
     for (auto& entry : clouds_) entry.allowed.resize(num_links_, 0);
+    for (auto& entry : clouds_) entry.overlap.resize(num_links_, 0.0);
     for (auto& entry : boxes_) entry.allowed.resize(num_links_, 0);
     for (auto& entry : spheres_) entry.allowed.resize(num_links_, 0);
     estimate_lever_arms();
@@ -155,7 +156,7 @@ class Scene {
   void add_cloud(const std::string& name, std::shared_ptr<const SphereCloud> cloud) {
     if (!cloud) detail::fail("add_cloud: the cloud for '" + name + "' is null");
     remove(name);
-    clouds_.push_back({name, std::move(cloud), allowed_mask(name)});
+    clouds_.push_back({name, std::move(cloud), allowed_mask(name), overlap_mask(name)});
   }
   void add_box(const std::string& name, const Box& box) {
     require_box(box, "box '" + name + "'");
@@ -208,6 +209,31 @@ class Scene {
     apply(boxes_);
     apply(spheres_);
     rebuild_sphere_arrays();
+  }
+  /// Lets robot `link` overlap the obstacle cloud `name` by up to `depth` metres before it counts as a contact: the
+  /// link's spheres are tested against that cloud with their radius less depth (what is left below zero comes off
+  /// the cloud's point radius). For sensor noise (PolicySettings::noise_overlap_sigmas); kept by name like
+  /// allow_contact; boxes and spheres, which carry no noise, are checked in full. depth 0 restores the full check.
+  /// Throws InvalidArgument for a negative or non-finite depth or an unknown link.
+  void set_link_overlap(const std::string& name, int link, double depth) {
+    require_link(link, "set_link_overlap link");
+    if (!std::isfinite(depth) || !(depth >= 0.0))
+      detail::fail("set_link_overlap: depth for link " + std::to_string(link) + " against '" + name +
+                   "' must be >= 0 and finite");
+    if (depth > 0.0) link_overlap_[name][link] = depth;
+    else if (auto it = link_overlap_.find(name); it != link_overlap_.end()) {
+      it->second.erase(link);
+      if (it->second.empty()) link_overlap_.erase(it);
+    }
+    for (auto& e : clouds_)
+      if (e.name == name) e.overlap[static_cast<std::size_t>(link)] = depth;
+  }
+  /// The overlap set_link_overlap allows between robot `link` and the cloud `name` (0 when none was set).
+  double link_overlap(const std::string& name, int link) const {
+    const auto it = link_overlap_.find(name);
+    if (it == link_overlap_.end()) return 0.0;
+    const auto l = it->second.find(link);
+    return l == it->second.end() ? 0.0 : l->second;
   }
   bool contact_allowed(const std::string& name, int link) const {
     const auto it = allowed_.find(name);
@@ -317,6 +343,7 @@ class Scene {
     std::string name;
     std::shared_ptr<const SphereCloud> cloud;  ///< shared between copies of the scene: never changed once built
     std::vector<char> allowed;  ///< per robot link: contact allowed
+    std::vector<double> overlap;  ///< per robot link: the overlap set_link_overlap allows (m)
   };
   struct BoxEntry {
     std::string name;
@@ -366,6 +393,13 @@ class Scene {
     if (it == v.end()) return false;
     v.erase(it);
     return true;
+  }
+  std::vector<double> overlap_mask(const std::string& name) const {
+    std::vector<double> mask(num_links_, 0.0);
+    if (const auto it = link_overlap_.find(name); it != link_overlap_.end())
+      for (const auto& [l, depth] : it->second)
+        if (l < num_links_) mask[l] = depth;
+    return mask;
   }
   std::vector<char> allowed_mask(const std::string& name) const {
     std::vector<char> mask(num_links_, 0);
@@ -438,6 +472,11 @@ class Scene {
     a.bound_radius = r;
   }
 
+  /// The robot sphere (c, r) of `link` against one obstacle cloud, less the overlap allowed for that link.
+  static bool cloud_hit(const CloudEntry& e, const Eigen::Vector3d& c, double r, int link) {
+    const double query_radius = r - e.overlap[static_cast<std::size_t>(link)];
+    return query_radius + e.cloud->radius() > 0.0 && e.cloud->collides(c, query_radius);
+  }
   /// Does robot sphere (c, r) on `link` meet an obstacle not allowed for that link? With kReport, names it.
   template <bool kReport>
   bool sphere_hits_obstacles(const Eigen::Vector3d& c, double r, int link, std::string* obstacle) const {
@@ -454,7 +493,7 @@ class Scene {
     }
     for (const auto& e : clouds_) {
       if (e.allowed[link]) continue;
-      if (e.cloud->collides(c, r)) {
+      if (cloud_hit(e, c, r, link)) {
         if constexpr (kReport) *obstacle = e.name;
         return true;
       }
@@ -614,7 +653,7 @@ class Scene {
           for (int j = 0; j < nb && !hit; ++j)
             if (boxes_[box_candidates[j]].query.intersects_sphere(c, r)) hit = &boxes_[box_candidates[j]].name;
           for (int j = 0; j < nc && !hit; ++j)
-            if (clouds_[cloud_candidates[j]].cloud->collides(c, r)) hit = &clouds_[cloud_candidates[j]].name;
+            if (cloud_hit(clouds_[cloud_candidates[j]], c, r, l)) hit = &clouds_[cloud_candidates[j]].name;
           if (hit) {
             if constexpr (kReport) {
               out->kind = Contact::Kind::kObstacle;
@@ -725,22 +764,23 @@ class Scene {
   bool attached_hits_obstacles(const Eigen::Vector3d& c, double r, const std::string& held, std::string* obstacle) const {
     for (const auto& e : spheres_) {
       if (pair_allowed(held, e.name)) continue;
-      const double reach = r + e.sphere.radius;
-      if ((c - e.sphere.center).squaredNorm() <= reach * reach) {
+      const double reach = r + e.sphere.radius - held_overlap(held, e.name);
+      if (reach > 0.0 && (c - e.sphere.center).squaredNorm() <= reach * reach) {
         if constexpr (kReport) *obstacle = e.name;
         return true;
       }
     }
     for (const auto& e : boxes_) {
       if (pair_allowed(held, e.name)) continue;
-      if (e.query.intersects_sphere(c, r)) {
+      if (e.query.intersects_sphere(c, std::max(r - held_overlap(held, e.name), 0.0))) {
         if constexpr (kReport) *obstacle = e.name;
         return true;
       }
     }
     for (const auto& e : clouds_) {
       if (pair_allowed(held, e.name)) continue;
-      if (e.cloud->collides(c, r)) {
+      const double query_radius = r - held_overlap(held, e.name);
+      if (query_radius + e.cloud->radius() > 0.0 && e.cloud->collides(c, query_radius)) {
         if constexpr (kReport) *obstacle = e.name;
         return true;
       }
@@ -754,6 +794,25 @@ class Scene {
   void allow_held_contact(const std::string& held, const std::string& obstacle, bool allowed = true) {
     if (allowed) held_allowed_.insert({held, obstacle});
     else held_allowed_.erase({held, obstacle});
+  }
+
+  /// Lets the held object `held` overlap the obstacle `obstacle` by up to `depth` metres before it counts as a
+  /// contact: each of the held object's cover spheres is tested against that obstacle with its radius less depth
+  /// (what is left below zero comes off the obstacle's own sphere or point radius; against a box the radius stops
+  /// at 0). For sensor noise: two observed clouds of objects that do not touch overlap by what their noise adds
+  /// (PolicySettings::noise_overlap_sigmas). depth 0 restores the full check; allow_held_contact ignores the pair.
+  /// Throws InvalidArgument for a negative or non-finite depth.
+  void set_held_overlap(const std::string& held, const std::string& obstacle, double depth) {
+    if (!std::isfinite(depth) || !(depth >= 0.0))
+      detail::fail("set_held_overlap: depth for '" + held + "' against '" + obstacle + "' must be >= 0 and finite");
+    if (depth > 0.0) held_overlap_[{held, obstacle}] = depth;
+    else held_overlap_.erase({held, obstacle});
+  }
+  /// The overlap set_held_overlap allows between `held` and `obstacle` (0 when none was set).
+  double held_overlap(const std::string& held, const std::string& obstacle) const {
+    if (held_overlap_.empty()) return 0.0;
+    const auto it = held_overlap_.find({held, obstacle});
+    return it == held_overlap_.end() ? 0.0 : it->second;
   }
 
  private:
@@ -781,6 +840,8 @@ class Scene {
   std::vector<Attachment> attached_;
   std::map<std::string, std::set<int>> allowed_;
   std::set<std::pair<std::string, std::string>> held_allowed_;
+  std::map<std::pair<std::string, std::string>, double> held_overlap_;
+  std::map<std::string, std::map<int, double>> link_overlap_;
 };
 
 }  // namespace nodtamp::collision

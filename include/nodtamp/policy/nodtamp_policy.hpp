@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "nodtamp/collision/cloud_noise.hpp"
 #include "nodtamp/collision/scene.hpp"
 #include "nodtamp/descriptor/descriptor_field.hpp"
 #include "nodtamp/descriptor/query_points.hpp"
@@ -204,6 +205,20 @@ struct PolicySettings {
   }();
   double max_tracking_joint_step = 0.35;  ///< rad between consecutive waypoints: more is a discontinuity
   double cloud_radius = 0.005;            ///< each observed point is a sphere of this radius (paper 4.3)
+  /// radius > 0: the observed clouds are smoothed (collision::smooth_cloud) before they become the planning scene's
+  /// obstacles; the descriptor field and the grasp checks see them as observed. Off by default: it halves the noise
+  /// along the surface normal, and at 5 mm noise that changed no Table 1 row measurably (docs/reliability.md).
+  collision::CloudSmoothingSettings cloud_smoothing{0.0, 8};
+  /// During a skill, the held object may overlap the observed cloud of the skill's target (the cabinet it is
+  /// inserted into) by this many standard deviations of the two clouds' combined sensor noise, sqrt(s_held^2 +
+  /// s_target^2), each estimated from its cloud (collision::estimate_cloud_noise over noise_estimate): an overlap
+  /// the noise explains is not evidence of a contact. Why: at 5 mm noise every MugInsertion plan failed its
+  /// insertion check ("held object 'mug' collides with 'cabinet'") while the same plans, executed against the true
+  /// meshes, inserted the mug (docs/reliability.md). The hand and fingers may overlap the target's cloud by this
+  /// many of its own standard deviations (the robot model has no noise). Contacts with every other object, and of
+  /// the rest of the arm, are checked in full. 0 turns it off.
+  double noise_overlap_sigmas = 3.0;
+  collision::CloudNeighbourhoodSettings noise_estimate{};  ///< the neighbourhoods the noise is estimated over
   /// The planning scene. Held clouds are covered by one sphere per 5 mm voxel (the scene's default is 1 cm): each
   /// cover sphere adds up to half a voxel diagonal to the 5 mm point radius, and a mug passing a cabinet's opening
   /// with 15 mm to spare collided in the model at 1 cm.
@@ -324,6 +339,12 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
     if (cloud.cols() < 1) detail::fail("plan_task: the observed cloud of '" + name + "' is empty");
     detail::require_finite(cloud, ("plan_task: observed cloud of '" + name + "'").c_str());
   }
+  if (!std::isfinite(settings.noise_overlap_sigmas) || !(settings.noise_overlap_sigmas >= 0.0))
+    detail::fail("plan_task: PolicySettings::noise_overlap_sigmas must be >= 0 and finite");
+  collision::validate(settings.cloud_smoothing, "plan_task: PolicySettings::cloud_smoothing");
+  collision::validate(settings.noise_estimate, "plan_task: PolicySettings::noise_estimate");
+  if (settings.noise_overlap_sigmas > 0.0 && !(settings.noise_estimate.radius > 0.0))
+    detail::fail("plan_task: PolicySettings::noise_estimate.radius must be > 0 when noise_overlap_sigmas > 0");
   for (const auto& p : goal.placements) {
     if (!observation.clouds.count(p.object)) detail::fail("plan_task: no observed cloud for goal object '" + p.object + "'");
     if (!p.target.empty() && !observation.fixtures.count(p.target)) detail::fail("plan_task: no known pose for goal target '" + p.target + "'");
@@ -349,7 +370,13 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   std::map<std::string, std::shared_ptr<const collision::SphereCloud>> observed_clouds;
   for (const auto& [name, cloud] : observation.clouds)
     observed_clouds.emplace(name, std::make_shared<const collision::SphereCloud>(
-                                      cloud, settings.cloud_radius, settings.scene.cloud, "point cloud '" + name + "'"));
+                                      collision::smooth_cloud(cloud, settings.cloud_smoothing, "point cloud '" + name + "'"),
+                                      settings.cloud_radius, settings.scene.cloud, "point cloud '" + name + "'"));
+  // Each observed cloud's sensor noise, for the held-object overlap allowed during a skill.
+  std::map<std::string, double> observed_noise;
+  if (settings.noise_overlap_sigmas > 0.0)
+    for (const auto& [name, cloud] : observation.clouds)
+      observed_noise[name] = collision::estimate_cloud_noise(cloud, settings.noise_estimate, "point cloud '" + name + "'");
   // One cost object for every order: it encodes each demonstration cloud once.
   planning::SkillTransitionCost<Field> transition(field, library.queries.hand);
   const auto orders = planning::skeleton_orders(goal, std::max(1, settings.max_orders));
@@ -819,6 +846,19 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           // The step at which a placement lets go (computed once, not per tracked step).
           const std::optional<std::size_t> release_step =
               !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
+          // The held object against the skill's target: the overlap the two clouds' noise explains is allowed.
+          const bool noisy_overlap = settings.noise_overlap_sigmas > 0.0 && sim.held && !sim.held_object.empty() &&
+                                     observed_noise.count(sim.held_object) > 0 && observed_noise.count(slot.target) > 0;
+          const std::string overlap_held = noisy_overlap ? sim.held_object : std::string();
+          if (noisy_overlap)
+            scene.set_held_overlap(overlap_held, slot.target,
+                                   settings.noise_overlap_sigmas *
+                                       std::hypot(observed_noise.at(sim.held_object), observed_noise.at(slot.target)));
+          // ... and the hand and fingers against it: the overlap the target cloud's noise explains.
+          const bool noisy_hand = settings.noise_overlap_sigmas > 0.0 && observed_noise.count(slot.target) > 0;
+          if (noisy_hand)
+            for (int l : hand_links)
+              scene.set_link_overlap(slot.target, l, settings.noise_overlap_sigmas * observed_noise.at(slot.target));
           for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
             // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
             const std::vector<se3::Pose> sub =
@@ -854,6 +894,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               }
             }
           }
+          if (noisy_overlap) scene.set_held_overlap(overlap_held, slot.target, 0.0);
+          if (noisy_hand)
+            for (int l : hand_links) scene.set_link_overlap(slot.target, l, 0.0);
           // A key-frame skill ends at its contact pose: the gripper event happens there.
           if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
             gripper_event(seg, slot.grasp, skill.name, slot.object, false, skill.object_T_ee[anchor_index(skill)]);
