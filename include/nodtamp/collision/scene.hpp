@@ -375,6 +375,8 @@ class Scene {
     std::vector<char> centers_ready;              ///< per link: centres computed for this configuration
     std::vector<Eigen::Vector3d> bound_centers;   ///< link bound centres, world frame
     std::vector<Eigen::Vector3d> attached_centers;
+    /// Per obstacle, for the held object being checked: the overlap allowed (m), or < 0 where contact is allowed.
+    std::vector<double> sphere_overlap, box_overlap, cloud_overlap;
   };
   static Workspace& workspace() {
     thread_local Workspace ws;
@@ -675,11 +677,12 @@ class Scene {
       ws.attached_centers.resize(a.cover_center.size());
       for (std::size_t i = 0; i < a.cover_center.size(); ++i) ws.attached_centers[i] = Rl * a.cover_center[i] + tl;
       const int own_link = a.link;
-      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius, a.name)) {
+      if (any_obstacle) held_overlaps(a.name, ws);
+      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius, ws)) {
         for (std::size_t i = 0; i < a.cover_center.size(); ++i) {
           std::string* name = nullptr;
           if constexpr (kReport) name = &out->obstacle;
-          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i], a.name, name)) {
+          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i], ws, name)) {
             if constexpr (kReport) {
               out->kind = Contact::Kind::kAttachedObstacle;
               out->link = own_link;
@@ -743,45 +746,60 @@ class Scene {
     return false;
   }
 
-  bool bound_clear_attached(const Eigen::Vector3d& c, double r, const std::string& held) const {
-    for (const auto& e : spheres_) {
-      if (pair_allowed(held, e.name)) continue;
-      const double reach = r + e.sphere.radius;
-      if ((c - e.sphere.center).squaredNorm() <= reach * reach) return false;
+  /// The pair allowances and overlaps of held object `held` against every obstacle, looked up once per check.
+  void held_overlaps(const std::string& held, Workspace& ws) const {
+    auto fill = [&](const auto& entries, std::vector<double>& out) {
+      out.resize(entries.size());
+      for (std::size_t k = 0; k < entries.size(); ++k)
+        out[k] = pair_allowed(held, entries[k].name) ? -1.0 : held_overlap(held, entries[k].name);
+    };
+    fill(spheres_, ws.sphere_overlap);
+    fill(boxes_, ws.box_overlap);
+    fill(clouds_, ws.cloud_overlap);
+  }
+
+  /// The bound sphere (c, r) of a held object misses every obstacle it may not touch (overlaps ignored: the bound
+  /// test stays conservative).
+  bool bound_clear_attached(const Eigen::Vector3d& c, double r, const Workspace& ws) const {
+    for (std::size_t k = 0; k < spheres_.size(); ++k) {
+      if (ws.sphere_overlap[k] < 0.0) continue;
+      const double reach = r + spheres_[k].sphere.radius;
+      if ((c - spheres_[k].sphere.center).squaredNorm() <= reach * reach) return false;
     }
-    for (const auto& e : boxes_) {
-      if (pair_allowed(held, e.name)) continue;
-      if (e.query.intersects_sphere(c, r)) return false;
+    for (std::size_t k = 0; k < boxes_.size(); ++k) {
+      if (ws.box_overlap[k] < 0.0) continue;
+      if (boxes_[k].query.intersects_sphere(c, r)) return false;
     }
-    for (const auto& e : clouds_) {
-      if (pair_allowed(held, e.name)) continue;
-      if (!e.cloud->surely_free(c, r)) return false;
+    for (std::size_t k = 0; k < clouds_.size(); ++k) {
+      if (ws.cloud_overlap[k] < 0.0) continue;
+      if (!clouds_[k].cloud->surely_free(c, r)) return false;
     }
     return true;
   }
 
+  /// One cover sphere (c, r) of a held object against the obstacles, less the overlap allowed for each.
   template <bool kReport>
-  bool attached_hits_obstacles(const Eigen::Vector3d& c, double r, const std::string& held, std::string* obstacle) const {
-    for (const auto& e : spheres_) {
-      if (pair_allowed(held, e.name)) continue;
-      const double reach = r + e.sphere.radius - held_overlap(held, e.name);
-      if (reach > 0.0 && (c - e.sphere.center).squaredNorm() <= reach * reach) {
-        if constexpr (kReport) *obstacle = e.name;
+  bool attached_hits_obstacles(const Eigen::Vector3d& c, double r, const Workspace& ws, std::string* obstacle) const {
+    for (std::size_t k = 0; k < spheres_.size(); ++k) {
+      if (ws.sphere_overlap[k] < 0.0) continue;
+      const double reach = r + spheres_[k].sphere.radius - ws.sphere_overlap[k];
+      if (reach > 0.0 && (c - spheres_[k].sphere.center).squaredNorm() <= reach * reach) {
+        if constexpr (kReport) *obstacle = spheres_[k].name;
         return true;
       }
     }
-    for (const auto& e : boxes_) {
-      if (pair_allowed(held, e.name)) continue;
-      if (e.query.intersects_sphere(c, std::max(r - held_overlap(held, e.name), 0.0))) {
-        if constexpr (kReport) *obstacle = e.name;
+    for (std::size_t k = 0; k < boxes_.size(); ++k) {
+      if (ws.box_overlap[k] < 0.0) continue;
+      if (boxes_[k].query.intersects_sphere(c, std::max(r - ws.box_overlap[k], 0.0))) {
+        if constexpr (kReport) *obstacle = boxes_[k].name;
         return true;
       }
     }
-    for (const auto& e : clouds_) {
-      if (pair_allowed(held, e.name)) continue;
-      const double query_radius = r - held_overlap(held, e.name);
-      if (query_radius + e.cloud->radius() > 0.0 && e.cloud->collides(c, query_radius)) {
-        if constexpr (kReport) *obstacle = e.name;
+    for (std::size_t k = 0; k < clouds_.size(); ++k) {
+      if (ws.cloud_overlap[k] < 0.0) continue;
+      const double query_radius = r - ws.cloud_overlap[k];
+      if (query_radius + clouds_[k].cloud->radius() > 0.0 && clouds_[k].cloud->collides(c, query_radius)) {
+        if constexpr (kReport) *obstacle = clouds_[k].name;
         return true;
       }
     }

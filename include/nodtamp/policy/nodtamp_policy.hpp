@@ -219,6 +219,9 @@ struct PolicySettings {
   /// the rest of the arm, are checked in full. 0 turns it off.
   double noise_overlap_sigmas = 3.0;
   collision::CloudNeighbourhoodSettings noise_estimate{};  ///< the neighbourhoods the noise is estimated over
+  /// The noise estimate's median is taken over at most this many points of a cloud (every point's neighbourhood
+  /// still uses the whole cloud): a 4-view cabinet cloud has tens of thousands of points.
+  int noise_samples = 400;
   /// The planning scene. Held clouds are covered by one sphere per 5 mm voxel (the scene's default is 1 cm): each
   /// cover sphere adds up to half a voxel diagonal to the 5 mm point radius, and a mug passing a cabinet's opening
   /// with 15 mm to spare collided in the model at 1 cm.
@@ -345,6 +348,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   collision::validate(settings.noise_estimate, "plan_task: PolicySettings::noise_estimate");
   if (settings.noise_overlap_sigmas > 0.0 && !(settings.noise_estimate.radius > 0.0))
     detail::fail("plan_task: PolicySettings::noise_estimate.radius must be > 0 when noise_overlap_sigmas > 0");
+  if (settings.noise_samples < 1) detail::fail("plan_task: PolicySettings::noise_samples must be >= 1");
   for (const auto& p : goal.placements) {
     if (!observation.clouds.count(p.object)) detail::fail("plan_task: no observed cloud for goal object '" + p.object + "'");
     if (!p.target.empty() && !observation.fixtures.count(p.target)) detail::fail("plan_task: no known pose for goal target '" + p.target + "'");
@@ -372,11 +376,20 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
     observed_clouds.emplace(name, std::make_shared<const collision::SphereCloud>(
                                       collision::smooth_cloud(cloud, settings.cloud_smoothing, "point cloud '" + name + "'"),
                                       settings.cloud_radius, settings.scene.cloud, "point cloud '" + name + "'"));
-  // Each observed cloud's sensor noise, for the held-object overlap allowed during a skill.
+  // The sensor noise of an observed cloud, estimated when a skill first needs it (a skill's held object and target).
   std::map<std::string, double> observed_noise;
-  if (settings.noise_overlap_sigmas > 0.0)
-    for (const auto& [name, cloud] : observation.clouds)
-      observed_noise[name] = collision::estimate_cloud_noise(cloud, settings.noise_estimate, "point cloud '" + name + "'");
+  auto noise_of = [&](const std::string& name) -> std::optional<double> {
+    if (settings.noise_overlap_sigmas <= 0.0 || name.empty()) return std::nullopt;
+    const auto cloud = observation.clouds.find(name);
+    if (cloud == observation.clouds.end()) return std::nullopt;
+    auto it = observed_noise.find(name);
+    if (it == observed_noise.end())
+      it = observed_noise
+               .emplace(name, collision::estimate_cloud_noise(cloud->second, settings.noise_estimate,
+                                                              "point cloud '" + name + "'", settings.noise_samples))
+               .first;
+    return it->second;
+  };
   // One cost object for every order: it encodes each demonstration cloud once.
   planning::SkillTransitionCost<Field> transition(field, library.queries.hand);
   const auto orders = planning::skeleton_orders(goal, std::max(1, settings.max_orders));
@@ -847,18 +860,18 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
           const std::optional<std::size_t> release_step =
               !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
           // The held object against the skill's target: the overlap the two clouds' noise explains is allowed.
-          const bool noisy_overlap = settings.noise_overlap_sigmas > 0.0 && sim.held && !sim.held_object.empty() &&
-                                     observed_noise.count(sim.held_object) > 0 && observed_noise.count(slot.target) > 0;
+          const std::optional<double> target_noise = noise_of(slot.target);
+          const std::optional<double> held_noise =
+              sim.held && target_noise ? noise_of(sim.held_object) : std::optional<double>();
+          const bool noisy_overlap = held_noise.has_value();
           const std::string overlap_held = noisy_overlap ? sim.held_object : std::string();
           if (noisy_overlap)
             scene.set_held_overlap(overlap_held, slot.target,
-                                   settings.noise_overlap_sigmas *
-                                       std::hypot(observed_noise.at(sim.held_object), observed_noise.at(slot.target)));
+                                   settings.noise_overlap_sigmas * std::hypot(*held_noise, *target_noise));
           // ... and the hand and fingers against it: the overlap the target cloud's noise explains.
-          const bool noisy_hand = settings.noise_overlap_sigmas > 0.0 && observed_noise.count(slot.target) > 0;
+          const bool noisy_hand = target_noise.has_value();
           if (noisy_hand)
-            for (int l : hand_links)
-              scene.set_link_overlap(slot.target, l, settings.noise_overlap_sigmas * observed_noise.at(slot.target));
+            for (int l : hand_links) scene.set_link_overlap(slot.target, l, settings.noise_overlap_sigmas * *target_noise);
           for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
             // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
             const std::vector<se3::Pose> sub =
