@@ -1,7 +1,7 @@
 // table1: the paper's Table 1 reproduced in the reference world, side by side with the paper's numbers.
 //
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
-//          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--csv PATH]
+//          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--mug-spread F] [--csv PATH]
 //          [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] [--quiet] [--min-success-rate R]
 //
 // Progress (with an estimate of the time left) goes to stderr; the table, 95% Wilson confidence intervals,
@@ -72,6 +72,7 @@ struct Options {
   std::uint64_t seed = 1000;
   int views = 4;
   std::uint64_t mug_set = 0;  ///< world::TaskSettings::mug_set: 0 = test mugs 1..9, s > 0 = mugs 9s+1..9s+9
+  double mug_spread = 1.0;  ///< world::TaskSettings::mug_spread: > 1 widens the mugs' shape ranges (at most 1.5)
   double noise = 0.001;
   int grasp_retries = policy::PolicySettings{}.max_grasp_retries;  ///< PolicySettings::max_grasp_retries
   double smoothing = policy::PolicySettings{}.cloud_smoothing.radius;  ///< PolicySettings::cloud_smoothing.radius
@@ -88,7 +89,7 @@ struct Options {
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -110,6 +111,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--seed") o.seed = std::stoull(value());
       else if (a == "--views") o.views = std::stoi(value());
       else if (a == "--mug-set") o.mug_set = std::stoull(value());
+      else if (a == "--mug-spread") o.mug_spread = std::stod(value());
       else if (a == "--noise") o.noise = std::stod(value());
       else if (a == "--grasp-retries") o.grasp_retries = std::stoi(value());
       else if (a == "--smoothing") o.smoothing = std::stod(value());
@@ -141,6 +143,7 @@ Options parse(int argc, char** argv) {
   if (o.trials < 1) usage("--trials must be >= 1");
   if (o.views < 1 || o.views > 4) usage("--views must be 1 to 4");
   if (!(o.noise >= 0.0)) usage("--noise must be >= 0");
+  if (!(o.mug_spread > 0.0 && o.mug_spread <= 1.5)) usage("--mug-spread must lie in (0, 1.5]");
   if (o.grasp_retries < 0) usage("--grasp-retries must be >= 0");
   if (!(o.smoothing >= 0.0) || !std::isfinite(o.smoothing)) usage("--smoothing must be >= 0 metres");
   if (!(o.cloud_radius > 0.0) || !std::isfinite(o.cloud_radius)) usage("--cloud-radius must be > 0 metres");
@@ -189,6 +192,7 @@ int run(const Options& o, const Field& field) {
         const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(trial);
         world::TaskSettings task_settings;
         task_settings.mug_set = o.mug_set;
+        task_settings.mug_spread = o.mug_spread;
         const world::Task task = world::make_task(task_kind(task_name), seed, task_settings);
         world::TrialSettings settings;
         settings.observation = observation;
@@ -223,8 +227,8 @@ int run(const Options& o, const Field& field) {
   if (!o.quiet) std::fprintf(stderr, "\n");
 
   std::printf("Table 1 in the nodtamp reference world: success rate %% [95%% CI] (paper's number), %d trials per cell, "
-              "field %s, %d camera view(s), noise %.1f mm, mug set %llu\n\n", o.trials, o.field.c_str(), o.views,
-              1e3 * o.noise, static_cast<unsigned long long>(o.mug_set));
+              "field %s, %d camera view(s), noise %.1f mm, mug set %llu, mug spread %.2f\n\n", o.trials, o.field.c_str(),
+              o.views, 1e3 * o.noise, static_cast<unsigned long long>(o.mug_set), o.mug_spread);
   print_header(o.methods);
   for (const auto& t : o.tasks) {
     std::printf("| %s |", t.c_str());

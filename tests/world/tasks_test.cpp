@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <sstream>
 
 #include "nodtamp/io/demonstration.hpp"
@@ -25,6 +26,47 @@ TEST(Tasks, MugSetsDrawOtherMugsOfTheFamily) {
     const Executor ex(b.scene.world, robot::PandaArm(), b.scene.start);
     EXPECT_TRUE(ex.ok()) << "seed " << seed << ": " << ex.failure_message();
   }
+}
+
+TEST(Tasks, WiderMugSpreadDrawsWiderShapes) {
+  // spread 1 is the family bit for bit; spread 1.5 reaches beyond its ranges (bottom radius 33-47 mm, height
+  // 75-115 mm) and every draw is a valid mug; the tasks' bodies are those mugs, in collision-free layouts.
+  for (std::uint64_t seed = 1; seed < 10; ++seed) {
+    const MugParameters a = sample_mug_parameters(seed), b = sample_mug_parameters(seed, 1.0);
+    EXPECT_EQ(a.bottom_radius, b.bottom_radius);
+    EXPECT_EQ(a.height, b.height);
+    EXPECT_EQ(a.handle_height, b.handle_height);
+  }
+  double min_radius = 1.0, max_radius = 0.0, min_height = 1.0, max_height = 0.0;
+  for (std::uint64_t seed = 1; seed < 400; ++seed) {
+    const MugParameters m = sample_mug_parameters(seed, 1.5);
+    EXPECT_NO_THROW(validate(m));
+    EXPECT_EQ(m.bottom_radius, sample_mug_parameters(seed, 1.5).bottom_radius) << "not deterministic";
+    min_radius = std::min(min_radius, m.bottom_radius);
+    max_radius = std::max(max_radius, m.bottom_radius);
+    min_height = std::min(min_height, m.height);
+    max_height = std::max(max_height, m.height);
+  }
+  EXPECT_LT(min_radius, 0.033);
+  EXPECT_GT(max_radius, 0.047);
+  EXPECT_GE(min_radius, 0.0295);
+  EXPECT_LE(max_radius, 0.0505);
+  EXPECT_LT(min_height, 0.075);
+  EXPECT_GT(max_height, 0.115);
+  TaskSettings wide;
+  wide.mug_spread = 1.5;
+  for (std::uint64_t seed = 0; seed < 4; ++seed) {
+    const Task t = make_task(TaskKind::kMugInsertion, seed, wide);
+    const Body& mug = t.scene.world.body("mug");
+    ASSERT_TRUE(mug.mug.has_value());
+    EXPECT_EQ(mug.mug->height, sample_mug_parameters(static_cast<std::uint64_t>(t.mug_indices[0]), 1.5).height);
+    const Executor ex(t.scene.world, robot::PandaArm(), t.scene.start);
+    EXPECT_TRUE(ex.ok()) << "seed " << seed << ": " << ex.failure_message();
+  }
+  EXPECT_THROW(sample_mug_parameters(1, 0.0), InvalidArgument);
+  EXPECT_THROW(sample_mug_parameters(1, 1.6), InvalidArgument);
+  wide.mug_spread = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(make_task(TaskKind::kMugPicking, 0, wide), InvalidArgument);
 }
 
 TEST(Tasks, SeededCollisionFreeAndDeterministic) {

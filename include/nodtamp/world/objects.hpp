@@ -88,25 +88,45 @@ inline void validate(const MugParameters& m) {
   need(m.radial_segments >= 8 && m.radial_segments <= 512, "radial_segments must lie in [8, 512]");
 }
 
-/// A mug drawn from the family's distribution; the same seed gives the same mug.
-inline MugParameters sample_mug_parameters(std::uint64_t seed) {
+/// A mug drawn from the family's distribution; the same seed gives the same mug. spread widens (> 1) or narrows
+/// (< 1) every parameter's range about its middle by that factor: spread 1.5 draws bottom radii from 29.5 to 50.5 mm
+/// instead of 33 to 47, heights from 65 to 125 mm instead of 75 to 115 (the robustness sweep's wider shapes). The
+/// handle's radius and height keep their geometric limits; a wider draw whose handle does not fit between bottom
+/// and rim is drawn again (from the same seed's stream). Throws InvalidArgument for spread outside (0, 1.5].
+inline MugParameters sample_mug_parameters(std::uint64_t seed, double spread = 1.0) {
+  if (!(spread > 0.0 && spread <= 1.5)) detail::fail("sample_mug_parameters: spread must lie in (0, 1.5]");
   Rng rng(seed * 0x9E3779B97F4A7C15ULL + 0x5A17ULL);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  auto U = [&](double lo, double hi) { return lo + (hi - lo) * u(rng); };
-  MugParameters m;
-  m.bottom_radius = U(0.033, 0.047);
-  m.top_radius = m.bottom_radius + U(-0.003, 0.010);
-  m.height = U(0.075, 0.115);
-  m.wall_thickness = U(0.0035, 0.006);
-  m.bottom_thickness = U(0.006, 0.012);
-  m.handle_thickness = U(0.004, 0.0065);
-  const double max_radius = std::min(0.042, 0.5 * (m.height - m.bottom_thickness - 0.006 - 2 * m.handle_thickness));
-  m.handle_radius = U(0.022, std::max(0.0225, max_radius));
-  const double z_lo = m.bottom_thickness + m.handle_radius + m.handle_thickness;
-  const double z_hi = m.height - 0.005 - m.handle_radius - m.handle_thickness;
-  m.handle_height = z_hi > z_lo ? U(z_lo, z_hi) : 0.5 * (z_lo + z_hi);
-  validate(m);
-  return m;
+  // spread 1 keeps the original formula, bit for bit: the test mugs stay the mugs every result was measured on.
+  auto U = [&](double lo, double hi) {
+    const double x = u(rng);
+    return spread == 1.0 ? lo + (hi - lo) * x : 0.5 * (lo + hi) + (x - 0.5) * (hi - lo) * spread;
+  };
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    MugParameters m;
+    m.bottom_radius = U(0.033, 0.047);
+    m.top_radius = m.bottom_radius + U(-0.003, 0.010);
+    m.height = U(0.075, 0.115);
+    m.wall_thickness = U(0.0035, 0.006);
+    m.bottom_thickness = U(0.006, 0.012);
+    m.handle_thickness = U(0.004, 0.0065);
+    const double max_radius = std::min(0.042, 0.5 * (m.height - m.bottom_thickness - 0.006 - 2 * m.handle_thickness));
+    m.handle_radius = spread == 1.0 ? U(0.022, std::max(0.0225, max_radius))
+                                    : std::min(U(0.022, std::max(0.0225, max_radius)), std::max(0.0225, max_radius));
+    const double z_lo = m.bottom_thickness + m.handle_radius + m.handle_thickness;
+    const double z_hi = m.height - 0.005 - m.handle_radius - m.handle_thickness;
+    m.handle_height = z_hi > z_lo ? z_lo + (z_hi - z_lo) * u(rng) : 0.5 * (z_lo + z_hi);
+    if (spread == 1.0) {
+      validate(m);
+      return m;
+    }
+    try {
+      validate(m);
+      return m;
+    } catch (const InvalidArgument&) {
+    }
+  }
+  detail::fail("sample_mug_parameters: no valid mug in 64 draws at spread " + std::to_string(spread));
 }
 
 /// The ten reference mugs: 0 is the demonstration mug (the defaults above), 1..9 the test mugs (drawn from the

@@ -64,7 +64,16 @@ struct TaskSettings {
   /// Which nine test mugs the tasks draw from: set 0 is the reference test mugs 1..9; set s > 0 is mugs
   /// 9 s + 1 .. 9 s + 9 of the same family (reference_mug(i) draws sample_mug_parameters(i)), never seen in testing.
   std::uint64_t mug_set = 0;
+  /// 1: the family's ranges. Otherwise the tasks' mugs are sample_mug_parameters(index, mug_spread): each shape
+  /// parameter's range widened about its middle by this factor (at most 1.5), a wider shape range than mugs 1 to 9.
+  double mug_spread = 1.0;
 };
+
+/// The mug of reference index `index` in tasks drawn with `settings` (reference_mug, or the widened family).
+inline MugParameters task_mug(const TaskSettings& settings, int index) {
+  return settings.mug_spread == 1.0 ? reference_mug(index)
+                                    : sample_mug_parameters(static_cast<std::uint64_t>(index), settings.mug_spread);
+}
 
 struct Task {
   TaskKind kind = TaskKind::kMugPicking;
@@ -140,6 +149,8 @@ struct Retry {};
 
 /// A seeded task instance; the same (kind, seed) gives the same world.
 inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& settings = {}) {
+  if (!(settings.mug_spread > 0.0 && settings.mug_spread <= 1.5))
+    detail::fail("make_task: TaskSettings::mug_spread must lie in (0, 1.5]");
   Rng rng(seed * 0xD1B54A32D192ED03ULL + static_cast<std::uint64_t>(kind) + 17);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto U = [&](double lo, double hi) { return lo + (hi - lo) * u(rng); };
@@ -180,7 +191,7 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
       const std::vector<std::string> mug_names = n_mugs == 1 ? std::vector<std::string>{"mug"} : std::vector<std::string>{"mug_a", "mug_b"};
       // Fixtures first (they are larger), in the far part of the table.
       if (cabinet) {
-        const MugParameters& m = reference_mug(t.mug_indices[0]);
+        const MugParameters& m = task_mug(settings, t.mug_indices[0]);
         const CabinetParameters cp = cabinet_for_mug(m);
         const double yaw = U(-0.35, 0.35);
         const Eigen::Vector2d c = place(0.5 * std::hypot(cp.depth + 2 * cp.wall_thickness, cp.opening_width + 2 * cp.wall_thickness), 0.64, 0.76, -0.30, 0.30,
@@ -201,7 +212,7 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         t.scene.world.add(make_bin(name, bp, upright_pose(c.x(), c.y(), 0.0, U(-std::numbers::pi, std::numbers::pi))));
       }
       for (int i = 0; i < n_mugs; ++i) {
-        const MugParameters& m = reference_mug(t.mug_indices[static_cast<std::size_t>(i)]);
+        const MugParameters& m = task_mug(settings, t.mug_indices[static_cast<std::size_t>(i)]);
         // footprint circle about the body axis, big enough for the handle whatever the yaw
         const double reach = mug_handle_outer_point(m).x() + m.handle_thickness;
         const Eigen::Vector2d c = place(reach, 0.40, 0.62, -0.35, 0.35);
