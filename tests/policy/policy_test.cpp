@@ -363,6 +363,26 @@ TEST_F(PolicyTest, AGraspApproachesFromAGoalWhoseWayInClearsTheScene) {
   }
 }
 
+TEST_F(PolicyTest, SkillChecksAllowTheOverlapThatSensorNoiseExplains) {
+  // MugInsertion seeds 1000 and 1001 at 5 mm noise (the harness's library, 4 views): with the full check every plan
+  // fails on the observed mug against the observed cabinet during the insertion, although the plans insert the mug
+  // against the true meshes; with the noise-aware check (the default) they are planned and executed.
+  for (const std::uint64_t seed : {1000u, 1001u}) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.observation.noise_sigma = 0.005;
+    settings.policy.seed = seed;
+    const auto task = world::make_task(world::TaskKind::kMugInsertion, seed);
+    const auto noise_aware = world::run_trial(task, *field_, *camera_library_, settings);
+    EXPECT_TRUE(noise_aware.success) << "seed " << seed << ": " << noise_aware.reason;
+    settings.policy.noise_overlap_sigmas = 0.0;
+    const auto full_check = world::run_trial(task, *field_, *camera_library_, settings);
+    EXPECT_FALSE(full_check.success) << "seed " << seed;
+    EXPECT_NE(full_check.reason.find("held object 'mug' collides with 'cabinet'"), std::string::npos)
+        << "seed " << seed << ": " << full_check.reason;
+  }
+}
+
 TEST_F(PolicyTest, BadInputGetsClearErrors) {
   const robot::PandaArm arm;
   policy::Observation obs;
@@ -381,6 +401,22 @@ TEST_F(PolicyTest, BadInputGetsClearErrors) {
   EXPECT_THROW(policy::plan_task(arm, bad, obs, goal, *field_, *library_), InvalidArgument);
   planning::Goal to_nowhere{{{"mug", "bin"}}};
   EXPECT_THROW(policy::plan_task(arm, robot::PandaArm::ready(), obs, to_nowhere, *field_, *library_), InvalidArgument);
+  // Bad noise settings: named, before any planning.
+  auto plan_with = [&](const policy::PolicySettings& s) {
+    return policy::plan_task(arm, robot::PandaArm::ready(), obs, goal, *field_, *library_, s);
+  };
+  policy::PolicySettings nan_sigmas;
+  nan_sigmas.noise_overlap_sigmas = std::nan("");
+  EXPECT_THROW(plan_with(nan_sigmas), InvalidArgument);
+  policy::PolicySettings no_radius;
+  no_radius.noise_estimate.radius = 0.0;
+  EXPECT_THROW(plan_with(no_radius), InvalidArgument);
+  policy::PolicySettings bad_smoothing;
+  bad_smoothing.cloud_smoothing.radius = -0.01;
+  EXPECT_THROW(plan_with(bad_smoothing), InvalidArgument);
+  policy::PolicySettings no_samples;
+  no_samples.noise_samples = 0;
+  EXPECT_THROW(plan_with(no_samples), InvalidArgument);
 }
 
 
