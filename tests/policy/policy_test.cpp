@@ -298,6 +298,8 @@ TEST_F(PolicyTest, FailedPlansRetryOtherGrasps) {
     settings.observation.seed = seed;
     settings.policy.seed = seed;
     settings.policy.max_grasp_retries = retries;
+    // The full skill check: with the noise-aware one (the default) seed 1007's first plan no longer fails.
+    settings.policy.noise_overlap_sigmas = 0.0;
     return world::run_trial(world::make_task(kind, seed), *field_, *library_, settings);
   };
   const auto with = run(world::TaskKind::kMugInsertion, 1007, 3);
@@ -489,6 +491,8 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
       settings.observation.seed = seed;
       settings.policy.seed = seed;
       settings.policy.min_partial_lift = min_partial_lift;
+      // The full skill check, as when these seeds were found: the noise-aware one picks grasps whose lift IK follows.
+      settings.policy.noise_overlap_sigmas = 0.0;
       return world::run_trial(world::make_task(world::TaskKind::kMugInsertion, seed), *field_, *library_, settings);
     };
     const auto strict = run(1.0);
