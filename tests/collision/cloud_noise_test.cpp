@@ -58,6 +58,14 @@ Eigen::Matrix3Xd noisy_plane(int n, double half, double sigma, std::mt19937_64& 
   return points;
 }
 
+// n points uniformly on the sphere of radius rho about the origin, noise-free.
+Eigen::Matrix3Xd sphere_points(Eigen::Index n, double rho, std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Matrix3Xd points(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) points.col(i) = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * rho;
+  return points;
+}
+
 double rms(const std::vector<double>& values) {
   double sum = 0.0;
   for (const double v : values) sum += v * v;
@@ -113,8 +121,7 @@ TEST(CloudSmoothing, CurvedSurfaceBiasIsBoundedByTheSagitta) {
   std::mt19937_64 rng(5);
   std::normal_distribution<double> g(0.0, 1.0);
   const double rho = 0.04;
-  Eigen::Matrix3Xd points(3, 3000);
-  for (Eigen::Index i = 0; i < points.cols(); ++i) points.col(i) = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * rho;
+  const Eigen::Matrix3Xd points = sphere_points(3000, rho, rng);
   const CloudSmoothingSettings settings{0.015, 8};
   const Eigen::Matrix3Xd smoothed = smooth_cloud(points, settings);
   double worst = 0.0;
@@ -210,10 +217,8 @@ TEST(CloudNoise, EstimateReadsTheNoiseOfAPlane) {
 TEST(CloudNoise, EstimateOfACurvedSurfaceIsItsBend) {
   // A noise-free 4 cm sphere: radius^2 / (4 sqrt(3) rho) = 0.81 mm at a 15 mm neighbourhood.
   std::mt19937_64 rng(8);
-  std::normal_distribution<double> g(0.0, 1.0);
   const double rho = 0.04;
-  Eigen::Matrix3Xd points(3, 4000);
-  for (Eigen::Index i = 0; i < points.cols(); ++i) points.col(i) = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * rho;
+  const Eigen::Matrix3Xd points = sphere_points(4000, rho, rng);
   const double bend = 0.015 * 0.015 / (4.0 * std::sqrt(3.0) * rho);
   EXPECT_NEAR(estimate_cloud_noise(points), bend, 0.2 * bend);
 }

@@ -869,8 +869,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             scene.set_held_overlap(overlap_held, slot.target,
                                    settings.noise_overlap_sigmas * std::hypot(*held_noise, *target_noise));
           // ... and the hand and fingers against it: the overlap the target cloud's noise explains.
-          const bool noisy_hand = target_noise.has_value();
-          if (noisy_hand)
+          if (target_noise)
             for (int l : hand_links) scene.set_link_overlap(slot.target, l, settings.noise_overlap_sigmas * *target_noise);
           for (std::size_t t = 0; t < targets.size() && failure.empty(); ++t) {
             // Consecutive targets farther apart than the tracking step are joined by straight sub-steps.
@@ -908,7 +907,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             }
           }
           if (noisy_overlap) scene.set_held_overlap(overlap_held, slot.target, 0.0);
-          if (noisy_hand)
+          if (target_noise)
             for (int l : hand_links) scene.set_link_overlap(slot.target, l, 0.0);
           // A key-frame skill ends at its contact pose: the gripper event happens there.
           if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)

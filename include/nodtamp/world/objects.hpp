@@ -111,19 +111,17 @@ inline MugParameters sample_mug_parameters(std::uint64_t seed, double spread = 1
     m.bottom_thickness = U(0.006, 0.012);
     m.handle_thickness = U(0.004, 0.0065);
     const double max_radius = std::min(0.042, 0.5 * (m.height - m.bottom_thickness - 0.006 - 2 * m.handle_thickness));
-    m.handle_radius = spread == 1.0 ? U(0.022, std::max(0.0225, max_radius))
-                                    : std::min(U(0.022, std::max(0.0225, max_radius)), std::max(0.0225, max_radius));
+    // A wider range's upper end would pass the geometric limit: clamp (a no-op at spread 1, where U <= the limit).
+    const double radius_limit = std::max(0.0225, max_radius);
+    m.handle_radius = std::min(U(0.022, radius_limit), radius_limit);
     const double z_lo = m.bottom_thickness + m.handle_radius + m.handle_thickness;
     const double z_hi = m.height - 0.005 - m.handle_radius - m.handle_thickness;
     m.handle_height = z_hi > z_lo ? z_lo + (z_hi - z_lo) * u(rng) : 0.5 * (z_lo + z_hi);
-    if (spread == 1.0) {
-      validate(m);
-      return m;
-    }
     try {
       validate(m);
       return m;
     } catch (const InvalidArgument&) {
+      if (spread == 1.0) throw;  // the family itself never draws an invalid mug: say so rather than redraw
     }
   }
   detail::fail("sample_mug_parameters: no valid mug in 64 draws at spread " + std::to_string(spread));
