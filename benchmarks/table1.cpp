@@ -84,12 +84,13 @@ struct Options {
   robot::PandaArm::FingerSpheres planning_fingers = world::TrialSettings{}.planning_fingers;
   std::string csv;
   bool quiet = false;
+  int examples = 3;  ///< failure examples printed per cell
   double min_success_rate = -1.0;  ///< exit 3 when any cell falls below it (for the CI-sized run)
 };
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--quiet]\n", why);
+               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--examples N] [--quiet]\n", why);
   std::exit(2);
 }
 
@@ -134,6 +135,7 @@ Options parse(int argc, char** argv) {
       }
       else if (a == "--csv") o.csv = value();
       else if (a == "--quiet") o.quiet = true;
+      else if (a == "--examples") o.examples = std::stoi(value());
       else if (a == "--min-success-rate") o.min_success_rate = std::stod(value());
       else usage(("unknown option " + a).c_str());
     } catch (const std::logic_error&) {
@@ -141,6 +143,7 @@ Options parse(int argc, char** argv) {
     }
   }
   if (o.trials < 1) usage("--trials must be >= 1");
+  if (o.examples < 0) usage("--examples must be >= 0");
   if (o.views < 1 || o.views > 4) usage("--views must be 1 to 4");
   if (!(o.noise >= 0.0)) usage("--noise must be >= 0");
   if (!(o.mug_spread > 0.0 && o.mug_spread <= 1.5)) usage("--mug-spread must lie in (0, 1.5]");
@@ -212,7 +215,7 @@ int run(const Options& o, const Field& field) {
         cell.plan_ms.push_back(result.plan_ms);
         if (!result.success) {
           ++cell.failures[result.failure_kind];
-          if (cell.examples.size() < 3) cell.examples.push_back("seed " + std::to_string(seed) + ": " + result.reason);
+          if (cell.examples.size() < static_cast<std::size_t>(o.examples)) cell.examples.push_back("seed " + std::to_string(seed) + ": " + result.reason);
         }
         ++done;
         if (!o.quiet) {

@@ -1,7 +1,8 @@
 #pragma once
 /// @file primitives.hpp
 /// Geometric primitives for scenes (tables, walls, spheres) and their sphere tests:
-///   sphere-sphere:  |c_a - c_b| <= r_a + r_b;   sphere-box: |c - clamp(c, box)| <= r, in the box frame.
+///   sphere-sphere:  |c_a - c_b| <= r_a + r_b;   sphere-box: |c - clamp(c, box)| <= r, in the box frame;
+///   box-box: no separating axis among the 15 candidates (3 + 3 face normals, 9 edge cross products).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -56,5 +57,33 @@ struct BoxQuery {
     return excess.squaredNorm() <= r * r;
   }
 };
+
+/// Whether two solid boxes share a point: for every candidate axis L, |L . (c_b - c_a)| <= r_a(L) + r_b(L), with r the
+/// box's half projection onto L (the separating axis theorem; Gottschalk, Lin and Manocha's OBB test). Touching
+/// boxes intersect. Near-parallel edges give near-zero cross products, padded by a relative epsilon so that they
+/// never separate boxes that overlap.
+inline bool boxes_intersect(const Box& a, const Box& b) {
+  const Eigen::Matrix3d& Ra = a.world_T_box.linear();
+  const Eigen::Matrix3d& Rb = b.world_T_box.linear();
+  const Eigen::Matrix3d R = Ra.transpose() * Rb;  // b's axes in a's frame
+  const Eigen::Vector3d t = Ra.transpose() * (b.world_T_box.translation() - a.world_T_box.translation());
+  const Eigen::Matrix3d absR = R.cwiseAbs().array() + 1e-12;
+  const Eigen::Vector3d& ea = a.half_extents;
+  const Eigen::Vector3d& eb = b.half_extents;
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(t[i]) > ea[i] + absR.row(i).dot(eb)) return false;
+  for (int j = 0; j < 3; ++j)
+    if (std::abs(t.dot(R.col(j))) > absR.col(j).dot(ea) + eb[j]) return false;
+  for (int i = 0; i < 3; ++i) {
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+    for (int j = 0; j < 3; ++j) {
+      const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      const double ra = ea[i1] * absR(i2, j) + ea[i2] * absR(i1, j);
+      const double rb = eb[j1] * absR(i, j2) + eb[j2] * absR(i, j1);
+      if (std::abs(t[i2] * R(i1, j) - t[i1] * R(i2, j)) > ra + rb) return false;
+    }
+  }
+  return true;
+}
 
 }  // namespace nodtamp::collision

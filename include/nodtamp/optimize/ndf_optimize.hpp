@@ -113,11 +113,17 @@ struct OptimizeSettings {
   // Yaw-only search (see UprightConstraint): random starts are Rot(axis, uniform yaw) * reference; a warm start
   // keeps its own tilt. Unset: the full SE(3).
   std::optional<UprightConstraint> upright;
+  // Caller-chosen starts (where the caller knows something the random starts do not, e.g. which part of the object
+  // a demonstration touched): each is refined like a warm start, with no coarse stage (the coarse features cannot
+  // see the small parts such starts are aimed at), never pruned, and not counted in num_starts or refine_starts.
+  // With `upright` they keep their own tilt, as a warm start does.
+  std::vector<se3::Pose> seed_starts;
 };
 
 struct StartStatistics {
   se3::Pose initial_pose = se3::Pose::Identity();
   bool warm = false;                  // the warm start
+  bool seeded = false;                // one of OptimizeSettings::seed_starts
   double coarse_cost = std::numeric_limits<double>::quiet_NaN();  // cost on the coarse subset when it stopped
   bool pruned = false;                // dropped halfway through the coarse stage
   bool refined = false;               // optimized on all queries
@@ -317,10 +323,12 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
                  std::to_string(target.cols()));
   detail::require_finite(target, "optimize: target");
   if (warm_start) se3::require_pose(*warm_start, "optimize: warm_start");
+  for (const auto& T : settings.seed_starts) se3::require_pose(T, "optimize: seed_starts");
   if (settings.num_starts < 0 || settings.num_starts_with_warm < 0)
     detail::fail("optimize: num_starts and num_starts_with_warm must be >= 0");
   const int num_random = warm_start ? settings.num_starts_with_warm : settings.num_starts;
-  if (num_random + (warm_start ? 1 : 0) == 0) detail::fail("optimize: no starts (num_starts = 0 and no warm start)");
+  if (num_random + (warm_start ? 1 : 0) + static_cast<int>(settings.seed_starts.size()) == 0)
+    detail::fail("optimize: no starts (num_starts = 0, no warm start and no seed_starts)");
   if (settings.coarse_queries < 0 || settings.coarse_iterations < 0 || settings.max_iterations < 0 ||
       settings.refine_starts < 1 || settings.start_candidates < 1 || settings.refine_queries < 0 ||
       settings.polish_iterations < 0)
@@ -579,24 +587,38 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
     result.starts.push_back({});
     result.starts.back().initial_pose = T;
   }
+  for (const auto& T : settings.seed_starts) {
+    states.push_back({});
+    states.back().T = T;
+    if (up_axis) states.back().yaw_axis_local = rotation_axis_local(T);
+    result.starts.push_back({});
+    result.starts.back().initial_pose = T;
+    result.starts.back().seeded = true;
+  }
   const int n_starts = static_cast<int>(states.size());
+  const int n_seeded = static_cast<int>(settings.seed_starts.size());
+  // The warm start and the seed starts skip pruning and are always refined.
+  auto kept = [&](int s) { return result.starts[static_cast<std::size_t>(s)].warm || result.starts[static_cast<std::size_t>(s)].seeded; };
 
   // ---- coarse stage (lock-step, halving halfway)
   std::vector<int> alive(static_cast<std::size_t>(n_starts));
   std::iota(alive.begin(), alive.end(), 0);
-  const bool run_coarse = settings.coarse_iterations > 0 && !(warm_start && n_starts == 1);
+  const bool run_coarse = settings.coarse_iterations > 0 && n_starts - n_seeded > (warm_start ? 1 : 0);
   if (run_coarse) {
     for (int s : alive) {
+      if (result.starts[static_cast<std::size_t>(s)].seeded) continue;  // no coarse stage: see seed_starts
       begin(coarse, states[s]);
       if (out_of_time()) { timed_out = true; break; }
     }
     const int half = settings.coarse_iterations / 2;
     for (int it = 0; it < settings.coarse_iterations && !timed_out; ++it) {
-      if (it == half && static_cast<int>(alive.size()) > settings.refine_starts) {
-        std::vector<int> order = alive;
+      if (it == half && static_cast<int>(alive.size()) - n_seeded > settings.refine_starts) {
+        std::vector<int> order;
+        for (int s : alive) if (!result.starts[static_cast<std::size_t>(s)].seeded) order.push_back(s);
         std::sort(order.begin(), order.end(), [&](int a, int b) { return states[a].cost < states[b].cost; });
         const int keep = std::max<int>(settings.refine_starts, static_cast<int>(order.size() + 1) / 2);
         alive.clear();
+        for (int s = n_starts - n_seeded; s < n_starts; ++s) alive.push_back(s);
         for (int k = 0; k < static_cast<int>(order.size()); ++k) {
           if (k < keep || result.starts[order[k]].warm) alive.push_back(order[k]);
           else result.starts[order[k]].pruned = true;
@@ -617,12 +639,13 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
 
   // ---- fine stage on all queries for the best starts
   std::vector<int> order = alive;
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    const bool wa = result.starts[a].warm, wb = result.starts[b].warm;
-    if (wa != wb) return wa;  // the warm start first
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const bool wa = kept(a), wb = kept(b);
+    if (wa != wb) return wa;  // the warm start and the seed starts first
+    if (wa) return a < b;     // in the order given
     return states[a].cost < states[b].cost;
   });
-  const int refine_wanted = settings.refine_starts + (warm_start && n_starts > 1 ? 1 : 0);
+  const int refine_wanted = settings.refine_starts + (warm_start && n_starts > 1 ? 1 : 0) + n_seeded;
   if (settings.refine_separation > 0.0) {
     std::vector<int> distinct;
     for (int s : order) {
@@ -632,7 +655,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
         const auto gap = se3::distance(states[s].T, states[d].T);
         if (gap.translation < settings.refine_separation && gap.rotation < settings.refine_separation_rad) near = true;
       }
-      if (!near || result.starts[s].warm) distinct.push_back(s);
+      if (!near || kept(s)) distinct.push_back(s);
     }
     order = std::move(distinct);
   }

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <string>
@@ -81,6 +82,83 @@ inline double lowest_height(const descriptor::Points& cloud, double fraction = 0
   return z[k];
 }
 
+/// Where on an upright object a skill's anchor frame sat in the demonstration, found again on a new object's cloud:
+/// the frame's origin in cylindrical coordinates about the object's vertical axis (through the cloud's centroid) -
+/// height above the bottom as a fraction of the object's height, radial distance as a multiple of the cloud's median
+/// radius - is matched against every observed point; the best-matching points, at least `separation` apart, each
+/// give a start: the demonstrated frame turned about the vertical by the bearing between them, at the point.
+/// Why: the handle grasp's basin is a few millimetres wide and random starts missed it on 9 to 12 of 40
+/// MugInsertion seeds with 30 to 120 starts (docs/policy.md); its bearing is what the starts must find, and the
+/// demonstration says at what height and how far out it lies.
+struct ContactStartSettings {
+  int count = 8;                ///< starts; 0 turns them off
+  double separation = 0.01;     ///< m between the chosen points
+  double height_scale = 0.1;    ///< the height fraction's mismatch that costs as much as ...
+  double radius_scale = 0.2;    ///< ... this radial multiple's
+};
+
+/// The starts of ContactStartSettings for the anchor step of `skill` on `object_cloud` (world frame, the object
+/// upright): poses of the skill's frame f, empty with count = 0. Throws InvalidArgument on a cloud with fewer than
+/// 8 points or bad settings.
+inline std::vector<se3::Pose> demonstrated_contact_starts(const skills::Skill& skill, const descriptor::Points& object_cloud,
+                                                          const ContactStartSettings& settings = {}) {
+  if (settings.count < 0) detail::fail("ContactStartSettings.count must be >= 0");
+  if (!(settings.separation >= 0.0) || !std::isfinite(settings.separation) || !(settings.height_scale > 0.0) ||
+      !std::isfinite(settings.height_scale) || !(settings.radius_scale > 0.0) || !std::isfinite(settings.radius_scale))
+    detail::fail("ContactStartSettings: separation must be finite and >= 0, the scales finite and > 0");
+  if (settings.count == 0 || skill.size() == 0) return {};
+  if (object_cloud.cols() < 8 || skill.object_cloud.cols() < 8)
+    detail::fail("demonstrated_contact_starts: a cloud has fewer than 8 points");
+  struct Cylinder {
+    Eigen::Vector2d axis;
+    double bottom = 0.0, height = 0.0, radius = 0.0;
+  };
+  auto cylinder_of = [](const descriptor::Points& cloud) {
+    Cylinder c;
+    c.axis = cloud.topRows<2>().rowwise().mean();
+    c.bottom = cloud.row(2).minCoeff();
+    c.height = std::max(cloud.row(2).maxCoeff() - c.bottom, 1e-3);
+    std::vector<double> r(static_cast<std::size_t>(cloud.cols()));
+    for (Eigen::Index i = 0; i < cloud.cols(); ++i) r[static_cast<std::size_t>(i)] = (cloud.col(i).head<2>() - c.axis).norm();
+    std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+    c.radius = std::max(r[r.size() / 2], 1e-3);
+    return c;
+  };
+  descriptor::Points demo_cloud = skill.world_T_object_demo.linear() * skill.object_cloud;
+  demo_cloud.colwise() += skill.world_T_object_demo.translation();
+  const Cylinder demo = cylinder_of(demo_cloud), now = cylinder_of(object_cloud);
+  const se3::Pose world_T_frame_demo = skill.world_T_object_demo * skill.object_T_frame[anchor_index(skill)];
+  const Eigen::Vector3d f = world_T_frame_demo.translation();
+  const Eigen::Vector2d radial_demo = f.head<2>() - demo.axis;
+  const double height_demo = (f.z() - demo.bottom) / demo.height, radius_demo = radial_demo.norm() / demo.radius;
+  const double bearing_demo = std::atan2(radial_demo.y(), radial_demo.x());
+  std::vector<std::pair<double, Eigen::Index>> scored;
+  scored.reserve(static_cast<std::size_t>(object_cloud.cols()));
+  for (Eigen::Index i = 0; i < object_cloud.cols(); ++i) {
+    const Eigen::Vector3d p = object_cloud.col(i);
+    const double dh = ((p.z() - now.bottom) / now.height - height_demo) / settings.height_scale;
+    const double dr = ((p.head<2>() - now.axis).norm() / now.radius - radius_demo) / settings.radius_scale;
+    scored.emplace_back(dh * dh + dr * dr, i);
+  }
+  std::sort(scored.begin(), scored.end());
+  std::vector<se3::Pose> starts;
+  std::vector<Eigen::Vector3d> chosen;
+  for (const auto& [score, i] : scored) {
+    if (static_cast<int>(starts.size()) >= settings.count) break;
+    const Eigen::Vector3d p = object_cloud.col(i);
+    if (std::any_of(chosen.begin(), chosen.end(), [&](const Eigen::Vector3d& q) { return (p - q).norm() < settings.separation; }))
+      continue;
+    chosen.push_back(p);
+    const Eigen::Vector2d radial = p.head<2>() - now.axis;
+    // A point on the axis has no bearing: keep the demonstrated one.
+    const double turn = radial.norm() > 1e-9 ? std::atan2(radial.y(), radial.x()) - bearing_demo : 0.0;
+    starts.push_back(se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                                        world_T_frame_demo.linear(),
+                                    p));
+  }
+  return starts;
+}
+
 struct AdaptSettings {
   /// The contact step: cold, many random starts (it anchors the whole chain, so it gets more than the default).
   /// Every start is refined (no halving by coarse cost), duplicates of a basin once: the coarse stage's smooth
@@ -146,6 +224,10 @@ struct AdaptSettings {
   /// and anchor_optimum counts in that order. Empty: no test.
   std::function<std::optional<se3::Pose>(const se3::Pose&)> anchor_check;
   std::vector<Eigen::Vector3d> anchor_search_offsets = {Eigen::Vector3d::Zero()};
+  /// Starts of the cold anchor step besides the random ones (optimize::OptimizeSettings::seed_starts): poses of
+  /// frame f, e.g. demonstrated_contact_starts on the object's cloud, which the policy passes for grasps.
+  std::vector<se3::Pose> anchor_seed_starts;
+  ContactStartSettings contact_starts{};  ///< how the policy makes anchor_seed_starts
   double alternative_separation = 0.015;
   double alternative_separation_rad = 0.3;
   double alternative_max_cost_ratio = 2.0;
@@ -272,6 +354,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
       prediction = attachment->world_T_ee_grasp * se3::inverse(attachment->grasp_roll) * se3::inverse(o_T_ee) *
                    skill.object_T_frame[t];
     }
+    if (!from && !anchored_start) s.seed_starts = settings.anchor_seed_starts;
     const auto r = optimize::optimize(field, object_shape, frame_queries, z[t], s, prediction);
     T_z[t] = r.world_T_local;
     double step_cost = r.cost;

@@ -7,7 +7,9 @@
 /// differs from the demonstrated mug's, the best match can sit 2-5 cm above or below the handle, where the fingers
 /// close on air (docs/policy.md). The observed cloud says directly whether anything lies between the pads, so the
 /// policy checks every grasp's contact pose this way and searches nearby poses when it fails (AdaptSettings::
-/// anchor_check). Thread safety: pure functions.
+/// anchor_check). The same finger boxes must also keep clear of the fixed obstacles (the table top, fixtures' clouds):
+/// on short mugs the best descriptor match of a handle grasp can be the mug's bottom edge, where the pads close on
+/// the wall and the lower finger is in the table (docs/policy.md). Thread safety: pure functions.
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -17,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "nodtamp/collision/primitives.hpp"
 #include "nodtamp/common.hpp"
 #include "nodtamp/descriptor/descriptor_field.hpp"
 #include "nodtamp/se3/se3.hpp"
@@ -50,6 +53,9 @@ struct GraspClosureSettings {
   /// off the radial direction reaches the far inner wall of a narrow mug with the inner finger's corner).
   std::vector<GraspRegion> keep_clear = default_finger_sweep();
   int max_keep_clear_points = 0;
+  /// The keep_clear boxes must also hold no point of the fixed obstacles and overlap none of their known boxes
+  /// (GraspObstacles; grasp_obstruction).
+  bool keep_obstacles_clear = true;
   /// Fewest object points between the pads. A 5 mm handle tube shows 3-9 of 1500 observed mug points there.
   int min_points = 3;
   /// m: the enclosed points' span must be centred within this across the closing direction (the fingers push an
@@ -114,6 +120,73 @@ inline std::optional<se3::Pose> centred_grasp(const descriptor::Points& object_c
   if (!closure.closes) return std::nullopt;
   if (!settings.centre) return world_T_tool;
   return world_T_tool * se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, closure.offset, 0.0));
+}
+
+/// What a grasp's fingers must keep clear of besides the object: the fixed obstacles near it. Movable objects are
+/// left out: a plan may move them before the grasp.
+struct GraspObstacles {
+  descriptor::Points points = descriptor::Points(3, 0);  ///< world frame: observed points of fixed obstacles
+  std::vector<collision::Box> boxes;                      ///< known primitives: the table top
+};
+
+/// The obstacles' points within `margin` of the axis-aligned bounding box of object_cloud (those a hand grasping
+/// the object could reach), with every box. Throws InvalidArgument on an empty object cloud or a negative margin.
+inline GraspObstacles nearby_obstacles(const descriptor::Points& object_cloud,
+                                       const std::vector<const descriptor::Points*>& obstacle_clouds,
+                                       const std::vector<collision::Box>& boxes, double margin) {
+  if (object_cloud.cols() == 0) detail::fail("nearby_obstacles: the object cloud is empty");
+  if (!(margin >= 0.0) || !std::isfinite(margin)) detail::fail("nearby_obstacles: margin must be finite and >= 0");
+  const Eigen::Vector3d lo = object_cloud.rowwise().minCoeff().array() - margin;
+  const Eigen::Vector3d hi = object_cloud.rowwise().maxCoeff().array() + margin;
+  GraspObstacles out;
+  out.boxes = boxes;
+  std::vector<Eigen::Index> keep;
+  for (const descriptor::Points* cloud : obstacle_clouds) {
+    if (cloud == nullptr) continue;
+    keep.clear();
+    for (Eigen::Index i = 0; i < cloud->cols(); ++i) {
+      const Eigen::Vector3d p = cloud->col(i);
+      if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) keep.push_back(i);
+    }
+    const Eigen::Index start = out.points.cols();
+    out.points.conservativeResize(3, start + static_cast<Eigen::Index>(keep.size()));
+    for (std::size_t k = 0; k < keep.size(); ++k) out.points.col(start + static_cast<Eigen::Index>(k)) = cloud->col(keep[k]);
+  }
+  return out;
+}
+
+/// What the keep_clear boxes of a hand at world_T_tool run into among the obstacles.
+struct GraspObstruction {
+  int points = 0;  ///< obstacle points inside a keep_clear box
+  int boxes = 0;   ///< obstacle boxes overlapping a keep_clear box
+  bool clear() const { return points == 0 && boxes == 0; }
+};
+
+/// points = #{p in obstacles.points : p in some keep_clear box}, boxes = #{b : b overlaps some keep_clear box}, both
+/// with the boxes placed at world_T_tool.
+inline GraspObstruction grasp_obstruction(const GraspObstacles& obstacles, const se3::Pose& world_T_tool,
+                                          const GraspClosureSettings& settings = {}) {
+  GraspObstruction out;
+  const se3::Pose tool_T_world = se3::inverse(world_T_tool);
+  for (Eigen::Index i = 0; i < obstacles.points.cols(); ++i) {
+    const Eigen::Vector3d q = tool_T_world * Eigen::Vector3d(obstacles.points.col(i));
+    for (const auto& box : settings.keep_clear)
+      if (((q - box.center).cwiseAbs() - box.half_extent).maxCoeff() <= 0.0) {
+        ++out.points;
+        break;
+      }
+  }
+  for (const auto& obstacle : obstacles.boxes)
+    for (const auto& box : settings.keep_clear) {
+      collision::Box finger;
+      finger.world_T_box = world_T_tool * se3::make_pose(Eigen::Matrix3d::Identity(), box.center);
+      finger.half_extents = box.half_extent;
+      if (collision::boxes_intersect(obstacle, finger)) {
+        ++out.boxes;
+        break;
+      }
+    }
+  return out;
 }
 
 /// The translations (tool frame) of the search grid: every multiple of `search_step` within search_half_extent,

@@ -19,6 +19,7 @@
 /// Thread safety: plan_task only reads its inputs; several plans may run in parallel on shared const inputs.
 
 #include <algorithm>
+#include <cstdio>
 #include <chrono>
 #include <map>
 #include <memory>
@@ -365,6 +366,19 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   // plans that share them reuse the adaptation instead of optimizing again.
   std::map<std::string, AdaptedSkill> adapted_cache;
   const std::vector<Eigen::Vector3d> closure_offsets = closure_search_offsets(settings.grasp_closure);
+  // What each goal object's grasps must keep their fingers clear of (GraspClosureSettings::keep_obstacles_clear): the
+  // fixtures' clouds and the known boxes near it. Not the other movable objects: the plan order may move them first.
+  std::map<std::string, GraspObstacles> grasp_obstacles;
+  if (settings.grasp_closure.keep_obstacles_clear) {
+    std::vector<const descriptor::Points*> fixture_clouds;
+    for (const auto& [name, cloud] : observation.clouds)
+      if (observation.fixtures.count(name) && !shapes.count(name)) fixture_clouds.push_back(&cloud);
+    std::vector<collision::Box> boxes;
+    for (const auto& named : observation.boxes) boxes.push_back(named.second);
+    // The fingers reach at most the sweep's length (13.4 cm) plus the search grid's extent beyond the object's box.
+    for (const auto& [name, shape] : shapes)
+      grasp_obstacles.emplace(name, nearby_obstacles(observation.clouds.at(name), fixture_clouds, boxes, 0.25));
+  }
   auto pose_key = [](const se3::Pose& T) {
     std::string key;
     for (int i = 0; i < 12; ++i) key += std::to_string(static_cast<long long>(std::llround(T.matrix()(i % 3, i / 3) * 1e6))) + ",";
@@ -676,10 +690,17 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
               if (check_closure) {
                 const descriptor::Points& object_cloud = observation.clouds.at(slot.object);
                 const GraspClosureSettings& closure = settings.grasp_closure;
-                adapt_settings.anchor_check = [&object_cloud, &closure](const se3::Pose& world_T_tool) {
-                  return centred_grasp(object_cloud, world_T_tool, closure);
+                const auto obstacles = grasp_obstacles.find(slot.object);
+                const GraspObstacles* keep_clear_of = obstacles == grasp_obstacles.end() ? nullptr : &obstacles->second;
+                adapt_settings.anchor_check = [&object_cloud, &closure, keep_clear_of](const se3::Pose& world_T_tool) {
+                  std::optional<se3::Pose> grasp = centred_grasp(object_cloud, world_T_tool, closure);
+                  if (grasp && keep_clear_of && !grasp_obstruction(*keep_clear_of, *grasp, closure).clear()) grasp.reset();
+                  return grasp;
                 };
                 adapt_settings.anchor_search_offsets = closure_offsets;
+                if (settings.adapt.upright_objects)
+                  adapt_settings.anchor_seed_starts =
+                      demonstrated_contact_starts(view, object_cloud, settings.adapt.contact_starts);
               }
               cached = adapted_cache
                            .emplace(key, adapt_skill(field, shapes.at(slot.object), view, z,
@@ -688,6 +709,16 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                            .first;
             }
             const AdaptedSkill& adapted = cached->second;
+            if (fresh && slot.grasp && !adapted.world_T_ee.empty()) {
+              const se3::Pose& contact = adapted.world_T_ee[std::min(contact_index(view), adapted.world_T_ee.size() - 1)];
+              char where[160];
+              std::snprintf(where, sizeof where, "at (%.3f, %.3f, %.3f) m approaching along (%.2f, %.2f, %.2f)",
+                            contact.translation().x(), contact.translation().y(), contact.translation().z(),
+                            contact.linear()(0, 2), contact.linear()(1, 2), contact.linear()(2, 2));
+              plan.log.push_back("  " + skill.name + ": grasp of '" + slot.object + "' " + where + ", optimum " +
+                                 std::to_string(adapted.anchor_optimum + 1) + " of " + std::to_string(adapted.anchor_optima) +
+                                 ", match cost " + std::to_string(adapted.first_cost));
+            }
             // Retries go through the optima whose grasp closes (a known miss is futile), or all when none does.
             if (slot.grasp)
               grasp_optima[i] = check_closure && adapted.anchor_passing > 0 ? adapted.anchor_passing : adapted.anchor_optima;
