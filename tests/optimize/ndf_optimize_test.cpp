@@ -363,6 +363,59 @@ TEST(NdfOptimize, RefinedStartsReportWhereTheyEndedAndSeparationKeepsOnePerBasin
   EXPECT_THROW(optimize::optimize(field, shape, X, z, settings), InvalidArgument);
 }
 
+TEST(NdfOptimize, SeedStartsAreAlwaysRefinedAndFindTheirBasin) {
+  const AnalyticField field;
+  Rng rng(41);
+  int seeded_found = 0, random_found = 0;
+  for (int c = 0; c < 8; ++c) {
+    const auto [shape, X, T_star, z] = grasp_problem(field, 50 + c, 60 + c);
+    OptimizeSettings settings;
+    settings.num_starts = 2;
+    settings.start_candidates = 1;  // plain random starts: in SE(3) they rarely land in the grasp's basin
+    settings.refine_starts = 1;     // the random starts are halved to 1: the seed starts must survive that
+    settings.seed = 70 + c;
+    const auto plain = optimize::optimize(field, shape, X, z, settings);
+    // Two seed starts: one a trajectory step from the optimum, one far off (it must not crowd the first out).
+    const Pose near = se3::perturb(T_star, se3::random_tangent(rng, 0.003, 0.03));
+    const Pose far = se3::perturb(T_star, se3::random_tangent(rng, 0.2, 2.0));
+    settings.seed_starts = {near, far};
+    const auto seeded = optimize::optimize(field, shape, X, z, settings);
+    ASSERT_EQ(seeded.starts.size(), plain.starts.size() + 2);
+    int refined_random = 0;
+    for (std::size_t i = 0; i < seeded.starts.size(); ++i) {
+      const auto& st = seeded.starts[i];
+      const bool is_seed = i + 2 >= seeded.starts.size();
+      EXPECT_EQ(st.seeded, is_seed);
+      if (is_seed) {
+        EXPECT_TRUE(st.refined);
+        EXPECT_FALSE(st.pruned);
+        EXPECT_TRUE(std::isnan(st.coarse_cost)) << "seed starts skip the coarse stage";
+      } else {
+        refined_random += st.refined;
+      }
+    }
+    EXPECT_EQ(refined_random, settings.refine_starts);  // seed starts do not count in refine_starts
+    EXPECT_TRUE(seeded.starts[seeded.starts.size() - 2].initial_pose.isApprox(near));
+    EXPECT_LE(seeded.cost, plain.cost + 1e-12);
+    seeded_found += close(seeded.world_T_local, T_star, 1e-3, 1.0 * kDeg);
+    random_found += close(plain.world_T_local, T_star, 1e-3, 1.0 * kDeg);
+  }
+  EXPECT_EQ(seeded_found, 8);
+  EXPECT_LT(random_found, seeded_found) << "the case needs the seed start: 2 random starts in SE(3) should miss";
+  // Seed starts alone are a valid run; a NaN seed start is an error.
+  const auto [shape, X, T_star, z] = grasp_problem(field, 80, 81);
+  OptimizeSettings only;
+  only.num_starts = 0;
+  only.seed_starts = {se3::perturb(T_star, se3::random_tangent(rng, 0.003, 0.03))};
+  const auto r = optimize::optimize(field, shape, X, z, only);
+  ASSERT_EQ(r.starts.size(), 1u);
+  EXPECT_TRUE(close(r.world_T_local, T_star, 1e-3, 1.0 * kDeg));
+  only.seed_starts.front().translation().x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, only), InvalidArgument);
+  only.seed_starts.clear();
+  EXPECT_THROW(optimize::optimize(field, shape, X, z, only), InvalidArgument);  // no starts at all
+}
+
 TEST(NdfOptimize, LocalFeatureWeightsFavourTheFineLevels) {
   const AnalyticField field;
   const Eigen::VectorXd w = field.local_feature_weights();

@@ -161,4 +161,138 @@ TEST(GraspClosure, HandleGraspsSearchedForClosureLandOnTheHandle) {
   EXPECT_GE(near_checked, near_plain + 2) << "plain " << near_plain << ", checked " << near_checked << " of 16";
 }
 
+/// m: how far a tool point (world frame) lies from the centre line of the mug's handle, on the arc's outer half
+/// (the part outside the body, where a handle grasp closes).
+double distance_to_handle(const world::Body& mug, const Eigen::Vector3d& world_p) {
+  const world::MugParameters& m = *mug.mug;
+  const Eigen::Vector3d p = se3::inverse(mug.world_T_body) * world_p;
+  const Eigen::Vector2d in_plane(p.x() - world::mug_handle_center_x(m), p.z() - m.handle_height);
+  if (in_plane.x() < 0.0) return std::numeric_limits<double>::infinity();
+  return std::hypot(in_plane.norm() - m.handle_radius, p.y());
+}
+
+TEST(ContactStarts, HandleGraspsLandOnTheHandle) {
+  // MugInsertion's observed mugs (4 views, 1 mm noise), the closure check on as in the policy: random starts miss
+  // the handle's basin on some mugs and the contact pose lands on the body's bottom edge or rim; the starts aimed
+  // where the demonstration touched (demonstrated_contact_starts) find it.
+  const descriptor::AnalyticField field;
+  const auto library = policy::make_feature_library(
+      field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {}));
+  std::size_t k = 0;
+  while (library.skills[k].name.rfind("handle", 0) != 0 || !library.skills[k].grasps()) ++k;
+  const skills::Skill& skill = library.skills[k];
+  const std::size_t c = policy::contact_index(skill);
+  const policy::GraspClosureSettings closure;
+  const auto offsets = policy::closure_search_offsets(closure);
+  // Off the handle: more than 12 mm from its centre line (the tube is 5 to 8 mm thick; the misses sit 2 cm and more
+  // away, on the body's bottom edge).
+  int off_handle_random = 0, off_handle_aimed = 0;
+  const int seeds = 40;
+  for (int seed = 1000; seed < 1000 + seeds; ++seed) {
+    const auto task = world::make_task(world::TaskKind::kMugInsertion, static_cast<std::uint64_t>(seed));
+    world::ObservationSettings observation;
+    observation.seed = static_cast<std::uint64_t>(seed);
+    const auto po = world::policy_observation(task.scene.world, world::observe(task.scene.world, observation));
+    const descriptor::Points& cloud = po.clouds.at("mug");
+    const auto shape = field.encode(cloud);
+    policy::AdaptSettings random_only;
+    random_only.seed = static_cast<std::uint64_t>(seed) * 131 + k;  // as the policy seeds it (trial seed = task seed)
+    random_only.anchor_check = [&](const se3::Pose& T) { return policy::centred_grasp(cloud, T, closure); };
+    random_only.anchor_search_offsets = offsets;
+    policy::AdaptSettings aimed = random_only;
+    aimed.anchor_seed_starts = policy::demonstrated_contact_starts(skill, cloud, aimed.contact_starts);
+    ASSERT_EQ(static_cast<int>(aimed.anchor_seed_starts.size()), aimed.contact_starts.count);
+    const auto a = policy::adapt_skill(field, shape, skill, library.trajectories[k], library.queries.per_skill[k],
+                                       std::nullopt, std::nullopt, random_only);
+    const auto b = policy::adapt_skill(field, shape, skill, library.trajectories[k], library.queries.per_skill[k],
+                                       std::nullopt, std::nullopt, aimed);
+    const auto& mug = task.scene.world.body("mug");
+    off_handle_random += !(distance_to_handle(mug, a.world_T_ee[c].translation()) < 0.012);
+    off_handle_aimed += !(distance_to_handle(mug, b.world_T_ee[c].translation()) < 0.012);
+  }
+  std::printf("handle grasps off the handle: random starts %d, with aimed starts %d of %d\n", off_handle_random,
+              off_handle_aimed, seeds);
+  EXPECT_EQ(off_handle_aimed, 0);
+  EXPECT_GT(off_handle_random, off_handle_aimed) << "these seeds include mugs where random starts miss the handle";
+}
+
+TEST(ContactStarts, FindTheDemonstratedPlaceOnTheDemonstrationsOwnObjectTurned) {
+  // On the demonstration's own cloud the best-matching point is where the demonstration touched; turning the object
+  // about its vertical axis turns the starts with it.
+  const auto skills = world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {});
+  for (const auto& skill : skills) {
+    if (!skill.grasps()) continue;
+    const std::size_t t = policy::anchor_index(skill);
+    const se3::Pose demo_frame = skill.world_T_object_demo * skill.object_T_frame[t];
+    for (double turn : {0.0, 1.0, -2.5}) {
+      const se3::Pose world_T_turned =
+          se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0.1, -0.2, 0.0)) *
+          skill.world_T_object_demo;
+      descriptor::Points cloud = world_T_turned.linear() * skill.object_cloud;
+      cloud.colwise() += world_T_turned.translation();
+      const auto starts = policy::demonstrated_contact_starts(skill, cloud);
+      ASSERT_EQ(starts.size(), 8u);
+      const se3::Pose expected = world_T_turned * se3::inverse(skill.world_T_object_demo) * demo_frame;
+      const auto d = se3::distance(starts.front(), expected);
+      EXPECT_LT(d.translation, 0.008) << skill.name << " turned " << turn;
+      EXPECT_LT(d.rotation, 0.25) << skill.name << " turned " << turn;
+      for (std::size_t i = 1; i < starts.size(); ++i)
+        for (std::size_t j = 0; j < i; ++j)
+          EXPECT_GE((starts[i].translation() - starts[j].translation()).norm(), 0.01 - 1e-12);
+    }
+  }
+  const skills::Skill& any = skills.front();
+  policy::ContactStartSettings none;
+  none.count = 0;
+  EXPECT_TRUE(policy::demonstrated_contact_starts(any, any.object_cloud, none).empty());
+  policy::ContactStartSettings bad;
+  bad.count = -1;
+  EXPECT_THROW(policy::demonstrated_contact_starts(any, any.object_cloud, bad), InvalidArgument);
+  bad = {};
+  bad.radius_scale = 0.0;
+  EXPECT_THROW(policy::demonstrated_contact_starts(any, any.object_cloud, bad), InvalidArgument);
+  EXPECT_THROW(policy::demonstrated_contact_starts(any, descriptor::Points(3, 3), policy::ContactStartSettings{}),
+               InvalidArgument);
+}
+
+TEST(GraspObstruction, FingersInTheTableOrAFixturesPointsObstructTheGrasp) {
+  // A top-down grasp over a table top (z <= 0): clear 3 cm up, obstructed once the finger tips (9 mm beyond the TCP)
+  // reach into the table; a fixture's point between the finger's boxes obstructs, one far away does not.
+  collision::Box table;
+  table.world_T_box.translation() = Eigen::Vector3d(0.5, 0.0, -0.02);
+  table.half_extents = Eigen::Vector3d(0.4, 0.4, 0.02);
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  policy::GraspObstacles obstacles;
+  obstacles.boxes = {table};
+  const policy::GraspClosureSettings settings;
+  auto at_height = [&](double z) { return se3::make_pose(down, Eigen::Vector3d(0.5, 0.0, z)); };
+  EXPECT_TRUE(policy::grasp_obstruction(obstacles, at_height(0.03), settings).clear());
+  EXPECT_TRUE(policy::grasp_obstruction(obstacles, at_height(0.0095), settings).clear());
+  const auto low = policy::grasp_obstruction(obstacles, at_height(0.0085), settings);
+  EXPECT_FALSE(low.clear());
+  EXPECT_EQ(low.boxes, 1);
+  EXPECT_EQ(low.points, 0);
+  policy::GraspObstacles points;
+  points.points = descriptor::Points(3, 2);
+  points.points.col(0) = at_height(0.05) * Eigen::Vector3d(0.0, 0.046, 0.0);  // inside the left finger
+  points.points.col(1) = at_height(0.05) * Eigen::Vector3d(0.0, 0.0, 0.0);    // between the pads: the object's place
+  const auto hit = policy::grasp_obstruction(points, at_height(0.05), settings);
+  EXPECT_EQ(hit.points, 1);
+  EXPECT_EQ(hit.boxes, 0);
+  EXPECT_TRUE(policy::grasp_obstruction(points, at_height(0.5), settings).clear());
+  // nearby_obstacles keeps the points within the margin of the object's box, and every box.
+  descriptor::Points object(3, 2);
+  object.col(0) = Eigen::Vector3d(0.0, 0.0, 0.0);
+  object.col(1) = Eigen::Vector3d(0.1, 0.1, 0.1);
+  descriptor::Points fixture(3, 3);
+  fixture.col(0) = Eigen::Vector3d(0.2, 0.05, 0.05);   // 0.1 beyond the box along x
+  fixture.col(1) = Eigen::Vector3d(0.35, 0.05, 0.05);  // 0.25 beyond
+  fixture.col(2) = Eigen::Vector3d(-0.05, -0.05, 0.0);
+  const auto near = policy::nearby_obstacles(object, {&fixture}, {table}, 0.15);
+  EXPECT_EQ(near.points.cols(), 2);
+  EXPECT_EQ(near.boxes.size(), 1u);
+  EXPECT_THROW(policy::nearby_obstacles(descriptor::Points(3, 0), {&fixture}, {}, 0.1), InvalidArgument);
+  EXPECT_THROW(policy::nearby_obstacles(object, {&fixture}, {}, -0.1), InvalidArgument);
+}
+
 }  // namespace

@@ -419,6 +419,12 @@ TEST_F(PolicyTest, BadInputGetsClearErrors) {
   policy::PolicySettings no_samples;
   no_samples.noise_samples = 0;
   EXPECT_THROW(plan_with(no_samples), InvalidArgument);
+  policy::PolicySettings negative_rounds;
+  negative_rounds.untrackable_goal_rounds = -1;
+  EXPECT_THROW(plan_with(negative_rounds), InvalidArgument);
+  policy::PolicySettings negative_starts;
+  negative_starts.adapt.contact_starts.count = -2;
+  EXPECT_THROW(plan_with(negative_starts), InvalidArgument);
 }
 
 

@@ -249,6 +249,9 @@ struct PolicySettings {
   /// of a grasp skill's first pose lets IK follow the whole skill, the turned twin is tried (handle grasps far out
   /// on the table ran into the Panda's wrist limits one way and not the other). Methods with motion planning only.
   bool use_hand_symmetry = true;
+  /// When no sampled goal configuration of a skill's first pose lets IK follow the skill, up to this many more
+  /// rounds of goal sampling (GoalSamplingSettings, other seeds) look for one before planning to one that cannot.
+  int untrackable_goal_rounds = 2;
   /// Retries of a failed skill plan before the next one, each holding the failed skill's object another way: the
   /// grasp's hand turned the other way (when a later skill failed; motion planning methods), then the grasp anchored
   /// at its contact step's next distinct optimum (AdaptSettings::anchor_optimum). 0 turns retries off.
@@ -350,6 +353,8 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   if (settings.noise_overlap_sigmas > 0.0 && !(settings.noise_estimate.radius > 0.0))
     detail::fail("plan_task: PolicySettings::noise_estimate.radius must be > 0 when noise_overlap_sigmas > 0");
   if (settings.noise_samples < 1) detail::fail("plan_task: PolicySettings::noise_samples must be >= 1");
+  if (settings.untrackable_goal_rounds < 0) detail::fail("plan_task: PolicySettings::untrackable_goal_rounds must be >= 0");
+  if (settings.adapt.contact_starts.count < 0) detail::fail("plan_task: PolicySettings::adapt.contact_starts.count must be >= 0");
   for (const auto& p : goal.placements) {
     if (!observation.clouds.count(p.object)) detail::fail("plan_task: no observed cloud for goal object '" + p.object + "'");
     if (!p.target.empty() && !observation.fixtures.count(p.target)) detail::fail("plan_task: no known pose for goal target '" + p.target + "'");
@@ -778,11 +783,27 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             struct Goals {
               std::vector<Configuration> clear, trackable, untrackable;
             };
+            // A grasp's goal must also let IK follow the lift after it (the straight line up from the skill's last
+            // pose) as far as step 4 below needs it: a grasp reached at a joint limit can close and then not lift
+            // (MugInsertion seed 1041). A lift that ends a pick must reach lift_height; one before a placement
+            // min_partial_lift.
+            const bool lifts_after = slot.grasp && method.motion_planning;
+            const double lift_by = i + 1 == chosen.size() || skeleton[i + 1].object != slot.object
+                                       ? settings.lift_height
+                                       : std::min(settings.min_partial_lift, settings.post_grasp_lift);
             auto sort_goals = [&](const std::vector<Configuration>& sampled, const std::vector<se3::Pose>& skill_targets) {
+              std::vector<se3::Pose> followed = skill_targets;
+              if (lifts_after && !skill_targets.empty()) {
+                se3::Pose up = skill_targets.back();
+                up.translation().z() += lift_by;
+                const auto line = detail_policy::straight_line(skill_targets.back(), up,
+                                                               std::max(1, static_cast<int>(std::ceil(lift_by / 0.005))));
+                followed.insert(followed.end(), line.begin(), line.end());
+              }
               Goals sorted;
               allow_grasped(true);
               for (const auto& g : sampled) {
-                const Tracking tracking = can_track(g, skill_targets, approach_steps);
+                const Tracking tracking = can_track(g, followed, approach_steps);
                 (tracking == Tracking::kClear      ? sorted.clear
                  : tracking == Tracking::kCollides ? sorted.trackable
                                                    : sorted.untrackable)
@@ -810,6 +831,27 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
                 samples = turned_samples;
                 sim.grasp_roll = half_turn;
               }
+            }
+            // No sampled goal lets IK follow the skill: sample more before planning to one that cannot (the
+            // Panda reaches most skill starts in several ways, and 3 goals can all sit near a joint limit that the
+            // skill then runs into).
+            for (int round = 1; round <= settings.untrackable_goal_rounds && sorted.clear.empty() &&
+                                sorted.trackable.empty() && !samples.goals.empty();
+                 ++round) {
+              auto more = goals;
+              more.seed = goals.seed + 7919ULL * static_cast<std::uint64_t>(round);
+              more.first_from_start = false;
+              const auto extra = motion::sample_goal_configurations(scene.robot(), scene, targets.front(), sim.q, more);
+              const Goals extra_sorted = sort_goals(extra.goals, targets);
+              samples.goals.insert(samples.goals.end(), extra.goals.begin(), extra.goals.end());
+              samples.ik_calls += extra.ik_calls;
+              sorted.clear.insert(sorted.clear.end(), extra_sorted.clear.begin(), extra_sorted.clear.end());
+              sorted.trackable.insert(sorted.trackable.end(), extra_sorted.trackable.begin(), extra_sorted.trackable.end());
+              sorted.untrackable.insert(sorted.untrackable.end(), extra_sorted.untrackable.begin(),
+                                        extra_sorted.untrackable.end());
+              if (!sorted.clear.empty() || !sorted.trackable.empty())
+                plan.log.push_back("  " + skill.name + ": a goal from which IK follows the skill found in sampling round " +
+                                   std::to_string(round + 1));
             }
             if (slot.grasp) executed_roll[i] = sim.grasp_roll.isApprox(se3::Pose::Identity()) ? 0 : 1;
             const std::vector<Configuration>& preferred = !sorted.clear.empty()       ? sorted.clear
