@@ -337,6 +337,11 @@ TEST_F(PolicyTest, KnownFailuresAreSkippedWithoutChangingTheOutcome) {
     settings.observation.seed = seed;
     settings.policy.seed = seed;
     settings.policy.skip_known_failures = skip;
+    // Random starts only, and no obstacle check on grasps, as when this seed was studied: the handle grasp's contact
+    // pose then lands on the mug's bottom edge and its finger in the table (docs/policy.md). With the aimed starts
+    // (the default) the seed succeeds on its first plan.
+    settings.policy.adapt.contact_starts.count = 0;
+    settings.policy.grasp_closure.keep_obstacles_clear = false;
     return world::run_trial(world::make_task(world::TaskKind::kTableClearHard, seed), *field_, *camera_library_, settings);
   };
   const auto skipping = run(1000, true);
@@ -349,6 +354,32 @@ TEST_F(PolicyTest, KnownFailuresAreSkippedWithoutChangingTheOutcome) {
   EXPECT_LT(skipping.plan.grasp_retries, simulating.plan.grasp_retries);
   // Plan 5 (mug_b first) gives mug_a the handle grasp that failed in plan 1: simulated, it fails on it.
   EXPECT_TRUE(logged(simulating, "plan 5 failed: skill handle_grasp_to_cabinet/1 collides with the observed scene"));
+}
+
+TEST_F(PolicyTest, GoalsAreSampledUntilIKFollowsTheSkillAndTheLiftAfterIt) {
+  // TableClearHard 1026: IK cannot follow the handle grasp from any of the first 3 goal configurations; a second
+  // sampling round finds one that it can. MugInsertion 1041: the grasp's goal reaches the handle at a joint limit
+  // and the lift after it stops 1 cm up; a goal chosen to follow the lift too lifts the mug. Both fail without the
+  // mechanism (the harness's library).
+  auto run = [&](world::TaskKind kind, std::uint64_t seed, int rounds, bool follow_lift) {
+    world::TrialSettings settings;
+    settings.observation.seed = seed;
+    settings.policy.seed = seed;
+    settings.policy.untrackable_goal_rounds = rounds;
+    settings.policy.goals_follow_lift = follow_lift;
+    return world::run_trial(world::make_task(kind, seed), *field_, *camera_library_, settings);
+  };
+  const auto rounds = run(world::TaskKind::kTableClearHard, 1026, 2, true);
+  EXPECT_TRUE(rounds.success) << rounds.reason;
+  EXPECT_TRUE(logged(rounds, "found in sampling round 2"));
+  const auto one_round = run(world::TaskKind::kTableClearHard, 1026, 0, true);
+  EXPECT_FALSE(one_round.success);
+  EXPECT_TRUE(logged(one_round, "tracking of handle_grasp_to_cabinet/1 failed"));
+  const auto lift = run(world::TaskKind::kMugInsertion, 1041, 2, true);
+  EXPECT_TRUE(lift.success) << lift.reason;
+  const auto no_lift_check = run(world::TaskKind::kMugInsertion, 1041, 2, false);
+  EXPECT_FALSE(no_lift_check.success);
+  EXPECT_TRUE(logged(no_lift_check, "interpolation of the lift failed"));
 }
 
 TEST_F(PolicyTest, AGraspApproachesFromAGoalWhoseWayInClearsTheScene) {
@@ -464,12 +495,13 @@ TEST_F(PolicyTest, AGraspModelsTheFingersWhereTheExecutorsStop) {
 TEST_F(PolicyTest, AFailedTaskReportsTheBestPlansFailure) {
   // The plans after the first are fallbacks (a rim grasp for the cabinet mug, which the cabinet's roof refuses): the
   // reason a user reads is the best plan's, not the last fallback's. The log keeps every plan's.
+  // TableClearHard 1012, 1046 and 1048 fail while planning in the harness (docs/policy.md, 490f59f).
   int failed = 0;
-  for (const std::uint64_t seed : {1000u, 1007u, 1010u}) {
+  for (const std::uint64_t seed : {1012u, 1046u, 1048u}) {
     world::TrialSettings settings;
     settings.observation.seed = seed;
     settings.policy.seed = seed;
-    const auto trial = world::run_trial(world::make_task(world::TaskKind::kTableClearHard, seed), *field_, *library_, settings);
+    const auto trial = world::run_trial(world::make_task(world::TaskKind::kTableClearHard, seed), *field_, *camera_library_, settings);
     if (trial.plan.success) {
       EXPECT_TRUE(trial.plan.failure.empty()) << trial.plan.failure;
       continue;
@@ -499,6 +531,8 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
       settings.policy.min_partial_lift = min_partial_lift;
       // The full skill check, as when these seeds were found: the noise-aware one picks grasps whose lift IK follows.
       settings.policy.noise_overlap_sigmas = 0.0;
+      // Goals are not chosen for their lift: with goals_follow_lift the strict run's goal lifts all the way.
+      settings.policy.goals_follow_lift = false;
       return world::run_trial(world::make_task(world::TaskKind::kMugInsertion, seed), *field_, *library_, settings);
     };
     const auto strict = run(1.0);

@@ -252,6 +252,9 @@ struct PolicySettings {
   /// When no sampled goal configuration of a skill's first pose lets IK follow the skill, up to this many more
   /// rounds of goal sampling (GoalSamplingSettings, other seeds) look for one before planning to one that cannot.
   int untrackable_goal_rounds = 2;
+  /// A grasp's goal configuration must also let IK follow the lift after it (to min_partial_lift before a placement,
+  /// to lift_height at the end of a pick); methods with motion planning.
+  bool goals_follow_lift = true;
   /// Retries of a failed skill plan before the next one, each holding the failed skill's object another way: the
   /// grasp's hand turned the other way (when a later skill failed; motion planning methods), then the grasp anchored
   /// at its contact step's next distinct optimum (AdaptSettings::anchor_optimum). 0 turns retries off.
@@ -787,7 +790,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
             // pose) as far as step 4 below needs it: a grasp reached at a joint limit can close and then not lift
             // (MugInsertion seed 1041). A lift that ends a pick must reach lift_height; one before a placement
             // min_partial_lift.
-            const bool lifts_after = slot.grasp && method.motion_planning;
+            const bool lifts_after = slot.grasp && method.motion_planning && settings.goals_follow_lift;
             const double lift_by = i + 1 == chosen.size() || skeleton[i + 1].object != slot.object
                                        ? settings.lift_height
                                        : std::min(settings.min_partial_lift, settings.post_grasp_lift);
