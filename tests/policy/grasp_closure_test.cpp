@@ -109,20 +109,30 @@ TEST(GraspClosure, SearchGridStartsAtZeroAndStaysInItsBox) {
   EXPECT_THROW(policy::closure_search_offsets(s), InvalidArgument);  // 50,000 steps per axis
 }
 
+/// The harness's library and its handle grasp: skill index k, its contact step c, the closure search as the policy
+/// runs it.
+struct HandleGraspSetup {
+  descriptor::AnalyticField field;
+  policy::FeatureLibrary<descriptor::AnalyticField> library = policy::make_feature_library(
+      field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {}));
+  std::size_t k = [this] {
+    std::size_t i = 0;
+    while (library.skills[i].name.rfind("handle", 0) != 0 || !library.skills[i].grasps()) ++i;
+    return i;
+  }();
+  const skills::Skill& skill = library.skills[k];
+  std::size_t c = policy::contact_index(skill);
+  policy::GraspClosureSettings closure;
+  std::vector<Eigen::Vector3d> offsets = policy::closure_search_offsets(closure);
+};
+
 TEST(GraspClosure, HandleGraspsSearchedForClosureLandOnTheHandle) {
   // MugInsertion's observed mugs (4 views, 1 mm noise): the handle grasp's best descriptor match sits above or
   // below the handle on some mugs (mostly mug 4), where the fingers close on air. With the closure check and
   // search (AdaptSettings::anchor_check) the contact pose closes on the handle's points wherever it passes, and
   // lies within 2 cm of the true handle grasp more often.
-  const descriptor::AnalyticField field;
-  const auto library = policy::make_feature_library(
-      field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {}));
-  std::size_t k = 0;
-  while (library.skills[k].name.rfind("handle", 0) != 0 || !library.skills[k].grasps()) ++k;
-  const skills::Skill& skill = library.skills[k];
-  const std::size_t c = policy::contact_index(skill);
-  const policy::GraspClosureSettings closure;
-  const auto offsets = policy::closure_search_offsets(closure);
+  const HandleGraspSetup setup;
+  const auto& [field, library, k, skill, c, closure, offsets] = setup;
   int near_plain = 0, near_checked = 0, passed = 0, closes_when_passed = 0;
   for (int seed = 1000; seed < 1016; ++seed) {
     const auto task = world::make_task(world::TaskKind::kMugInsertion, static_cast<std::uint64_t>(seed));
@@ -175,15 +185,8 @@ TEST(ContactStarts, HandleGraspsLandOnTheHandle) {
   // MugInsertion's observed mugs (4 views, 1 mm noise), the closure check on as in the policy: random starts miss
   // the handle's basin on some mugs and the contact pose lands on the body's bottom edge or rim; the starts aimed
   // where the demonstration touched (demonstrated_contact_starts) find it.
-  const descriptor::AnalyticField field;
-  const auto library = policy::make_feature_library(
-      field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {}));
-  std::size_t k = 0;
-  while (library.skills[k].name.rfind("handle", 0) != 0 || !library.skills[k].grasps()) ++k;
-  const skills::Skill& skill = library.skills[k];
-  const std::size_t c = policy::contact_index(skill);
-  const policy::GraspClosureSettings closure;
-  const auto offsets = policy::closure_search_offsets(closure);
+  const HandleGraspSetup setup;
+  const auto& [field, library, k, skill, c, closure, offsets] = setup;
   // Off the handle: more than 12 mm from its centre line (the tube is 5 to 8 mm thick; the misses sit 2 cm and more
   // away, on the body's bottom edge).
   int off_handle_random = 0, off_handle_aimed = 0;

@@ -46,6 +46,11 @@ inline std::vector<GraspRegion> default_finger_sweep() {
   return {left, right};
 }
 
+/// |p - center| <= half_extent on every axis: `tool_p` (tool frame) lies in the region.
+inline bool contains(const GraspRegion& region, const Eigen::Vector3d& tool_p) {
+  return ((tool_p - region.center).cwiseAbs() - region.half_extent).maxCoeff() <= 0.0;
+}
+
 struct GraspClosureSettings {
   bool enabled = true;  ///< check (and search) every grasp's contact pose
   GraspRegion region;
@@ -90,13 +95,9 @@ inline GraspClosure grasp_closure(const descriptor::Points& object_cloud, const 
   const Eigen::Vector3d& h = settings.region.half_extent;
   GraspClosure out;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  auto inside = [](const Eigen::Vector3d& p, const GraspRegion& box) {
-    const Eigen::Vector3d d = (p - box.center).cwiseAbs();
-    return d.x() <= box.half_extent.x() && d.y() <= box.half_extent.y() && d.z() <= box.half_extent.z();
-  };
   for (Eigen::Index i = 0; i < object_cloud.cols(); ++i) {
     const Eigen::Vector3d q = tool_T_world * Eigen::Vector3d(object_cloud.col(i));
-    for (const auto& box : settings.keep_clear) out.keep_clear_points += inside(q, box);
+    for (const auto& box : settings.keep_clear) out.keep_clear_points += contains(box, q);
     const Eigen::Vector3d p = q - c;
     if (std::abs(p.x()) > h.x() || std::abs(p.y()) > h.y() || std::abs(p.z()) > h.z()) continue;
     ++out.points;
@@ -171,7 +172,7 @@ inline GraspObstruction grasp_obstruction(const GraspObstacles& obstacles, const
   for (Eigen::Index i = 0; i < obstacles.points.cols(); ++i) {
     const Eigen::Vector3d q = tool_T_world * Eigen::Vector3d(obstacles.points.col(i));
     for (const auto& box : settings.keep_clear)
-      if (((q - box.center).cwiseAbs() - box.half_extent).maxCoeff() <= 0.0) {
+      if (contains(box, q)) {
         ++out.points;
         break;
       }
