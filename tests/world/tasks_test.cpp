@@ -195,7 +195,11 @@ TEST(Tasks, CabinetTasksAreSolvableByTheDemonstratedHandleGraspAndInsertion) {
     for (std::uint64_t seed = 1000; seed < 1012; ++seed) {
       const Task t = make_task(k, seed);
       const std::string mug = t.goals.front().object;
-      EXPECT_TRUE(cabinet_insertion_reachable(t.scene.world.body(mug), t.scene.world.body("cabinet"), t.scene.world.body("table")))
+      std::vector<const Body*> bins;
+      for (const Body& b : t.scene.world.bodies)
+        if (b.category == Category::kBin) bins.push_back(&b);
+      EXPECT_TRUE(
+          cabinet_insertion_reachable(t.scene.world.body(mug), t.scene.world.body("cabinet"), t.scene.world.body("table"), bins))
           << to_string(k) << " seed " << seed;
       const Task u = make_task(k, seed, unchecked);
       unreachable_without += !cabinet_insertion_reachable(u.scene.world.body(mug), u.scene.world.body("cabinet"), u.scene.world.body("table"));
@@ -208,4 +212,20 @@ TEST(Tasks, CabinetTasksAreSolvableByTheDemonstratedHandleGraspAndInsertion) {
   far.world_T_body.translation() += Eigen::Vector3d(1.0, 0.0, 0.0);
   EXPECT_FALSE(cabinet_insertion_reachable(t.scene.world.body("mug"), far, t.scene.world.body("table")));
   EXPECT_THROW(cabinet_insertion_reachable(t.scene.world.body("table"), far, t.scene.world.body("table")), InvalidArgument);
+  EXPECT_THROW(cabinet_insertion_reachable(t.scene.world.body("mug"), t.scene.world.body("cabinet"), t.scene.world.body("table"),
+                                           {nullptr}),
+               InvalidArgument);
+}
+
+TEST(Tasks, AFixtureInTheWayOfTheHandleGraspFailsTheReachabilityCheck) {
+  // Fixtures other than the cabinet count (a plan cannot move them): a slab at the handle's height across the mug's
+  // place turns a reachable layout into an unreachable one.
+  const Task t = make_task(TaskKind::kMugInsertion, 1000);
+  const Body& mug = t.scene.world.body("mug");
+  ASSERT_TRUE(cabinet_insertion_reachable(mug, t.scene.world.body("cabinet"), t.scene.world.body("table")));
+  Body slab = t.scene.world.body("table");
+  slab.name = "slab";
+  slab.category = Category::kBin;
+  slab.world_T_body.translation().z() += mug.mug->handle_height;
+  EXPECT_FALSE(cabinet_insertion_reachable(mug, t.scene.world.body("cabinet"), t.scene.world.body("table"), {&slab}));
 }

@@ -41,6 +41,7 @@
 #include "nodtamp/planning/skill_search.hpp"
 #include "nodtamp/planning/task.hpp"
 #include "nodtamp/policy/adapt.hpp"
+#include "nodtamp/policy/cloud_completion.hpp"
 #include "nodtamp/policy/grasp_closure.hpp"
 #include "nodtamp/robot/ik.hpp"
 #include "nodtamp/skills/skill.hpp"
@@ -262,6 +263,10 @@ struct PolicySettings {
   /// Grasp skills' contact poses must close on the object's observed points, searched nearby where they do not
   /// (grasp_closure.hpp, AdaptSettings::anchor_check); methods with MethodConfig::grasp_closure.
   GraspClosureSettings grasp_closure{};
+  /// The observed clouds of the objects to move, resting upright (AdaptSettings::upright_objects), are completed at
+  /// their base for collision checking (complete_resting_base: the bottom edge the cameras do not see). band 0 turns
+  /// it off.
+  BaseCompletionSettings resting_base{};
   double post_grasp_lift = 0.05;          ///< m: after closing the fingers, lift straight up before planning on
   /// m: after a release, back the hand out along its approach axis (the tool's -z: up out of a bin, out of the
   /// cabinet's opening) before planning on. A demonstration's retreat may be cut off by the trimming to the steps
@@ -357,6 +362,9 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
     detail::fail("plan_task: PolicySettings::noise_estimate.radius must be > 0 when noise_overlap_sigmas > 0");
   if (settings.noise_samples < 1) detail::fail("plan_task: PolicySettings::noise_samples must be >= 1");
   if (settings.untrackable_goal_rounds < 0) detail::fail("plan_task: PolicySettings::untrackable_goal_rounds must be >= 0");
+  if (!(settings.resting_base.band >= 0.0) || !std::isfinite(settings.resting_base.band) ||
+      !(settings.resting_base.spacing > 0.0) || !std::isfinite(settings.resting_base.spacing))
+    detail::fail("plan_task: PolicySettings::resting_base needs a finite band >= 0 and a finite spacing > 0");
   if (settings.adapt.contact_starts.count < 0) detail::fail("plan_task: PolicySettings::adapt.contact_starts.count must be >= 0");
   for (const auto& p : goal.placements) {
     if (!observation.clouds.count(p.object)) detail::fail("plan_task: no observed cloud for goal object '" + p.object + "'");
@@ -394,10 +402,14 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   };
   // The observed clouds' distance grids, built once: every simulated plan starts from a scene holding them.
   std::map<std::string, std::shared_ptr<const collision::SphereCloud>> observed_clouds;
-  for (const auto& [name, cloud] : observation.clouds)
+  // Objects resting upright get their unseen base (complete_resting_base): the planner carries it with them.
+  for (const auto& [name, cloud] : observation.clouds) {
+    const bool complete = settings.adapt.upright_objects && settings.resting_base.band > 0.0 && shapes.count(name) > 0;
+    const descriptor::Points& observed = complete ? complete_resting_base(cloud, settings.resting_base) : cloud;
     observed_clouds.emplace(name, std::make_shared<const collision::SphereCloud>(
-                                      collision::smooth_cloud(cloud, settings.cloud_smoothing, "point cloud '" + name + "'"),
+                                      collision::smooth_cloud(observed, settings.cloud_smoothing, "point cloud '" + name + "'"),
                                       settings.cloud_radius, settings.scene.cloud, "point cloud '" + name + "'"));
+  }
   // The sensor noise of an observed cloud, estimated when a skill first needs it (a skill's held object and target).
   std::map<std::string, double> observed_noise;
   auto noise_of = [&](const std::string& name) -> std::optional<double> {

@@ -91,15 +91,22 @@ struct Task {
 /// steps from a solved start, with the hand as demonstrated or turned half a turn about its approach axis (the same
 /// turn for both: the hand holds the mug the way it grasped it). Every configuration is checked by the executor's
 /// collision model against the table, the cabinet and the mug (the arm, hand and fingers; the arm against itself);
-/// the held mug against the cabinet is the demonstration's own clearance. Other objects are left out: a plan can
-/// move them first. A check of the world, for task generation; the planner never uses it.
-inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet, const Body& table) {
+/// the held mug against the cabinet is the demonstration's own clearance. `other_fixtures` (the bins) are in the
+/// check too: no plan can move them, and on TableClearHard seed 1048 a bin stood in the way of the handle grasp's
+/// approach. Other mugs are left out: a plan can move them first. A check of the world, for task generation; the
+/// planner never uses it.
+inline bool cabinet_insertion_reachable(const Body& mug, const Body& cabinet, const Body& table,
+                                        const std::vector<const Body*>& other_fixtures = {}) {
   if (!mug.mug) detail::fail("cabinet_insertion_reachable: body '" + mug.name + "' is not a mug");
   const MugParameters& m = *mug.mug;
   const robot::PandaArm arm;
   World with_mug, without_mug;
   without_mug.add(table);
   without_mug.add(cabinet);
+  for (const Body* fixture : other_fixtures) {
+    if (fixture == nullptr) detail::fail("cabinet_insertion_reachable: a null fixture");
+    without_mug.add(*fixture);
+  }
   with_mug = without_mug;
   with_mug.add(mug);
   const Executor grasping(with_mug, arm, robot::PandaArm::ready());
@@ -223,10 +230,14 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         Body& b = t.scene.world.add(make_mug(mug_names[static_cast<std::size_t>(i)], m, upright_pose(c.x(), c.y(), 0.0, yaw)));
         b.support = "table";
       }
-      if (cabinet && settings.require_reachable_insertion &&
-          !cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet"),
-                                       t.scene.world.body("table")))
-        throw detail_task::Retry{};
+      if (cabinet && settings.require_reachable_insertion) {
+        std::vector<const Body*> bins;
+        for (const Body& b : t.scene.world.bodies)
+          if (b.category == Category::kBin) bins.push_back(&b);
+        if (!cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet"),
+                                         t.scene.world.body("table"), bins))
+          throw detail_task::Retry{};
+      }
 
       break;
     } catch (const detail_task::Retry&) {
