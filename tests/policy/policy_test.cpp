@@ -456,6 +456,12 @@ TEST_F(PolicyTest, BadInputGetsClearErrors) {
   policy::PolicySettings negative_starts;
   negative_starts.adapt.contact_starts.count = -2;
   EXPECT_THROW(plan_with(negative_starts), InvalidArgument);
+  policy::PolicySettings nan_band;
+  nan_band.resting_base.band = std::nan("");
+  EXPECT_THROW(plan_with(nan_band), InvalidArgument);
+  policy::PolicySettings no_spacing;
+  no_spacing.resting_base.spacing = 0.0;
+  EXPECT_THROW(plan_with(no_spacing), InvalidArgument);
 }
 
 
@@ -516,6 +522,24 @@ TEST_F(PolicyTest, AFailedTaskReportsTheBestPlansFailure) {
     ++failed;
   }
   EXPECT_GE(failed, 1);
+}
+
+TEST_F(PolicyTest, AHeldMugCarriesItsUnseenBaseAwayFromTheTable) {
+  // TableClearHard seed 1003 (the harness's library): on the way to the cabinet the held mug tilts, and its bottom edge
+  // where the cameras did not see it sank to the table (the executor's collision) while its lowest observed point
+  // stayed 5.5 mm above. With the resting base completed, the planner sees that edge and the trial succeeds.
+  auto run = [&](double band) {
+    world::TrialSettings settings;
+    settings.observation.seed = 1003;
+    settings.policy.seed = 1003;
+    settings.policy.resting_base.band = band;
+    return world::run_trial(world::make_task(world::TaskKind::kTableClearHard, 1003), *field_, *camera_library_, settings);
+  };
+  const auto without = run(0.0);
+  EXPECT_FALSE(without.success);
+  EXPECT_NE(without.reason.find("held 'mug_a' with 'table'"), std::string::npos) << without.reason;
+  const auto with = run(policy::BaseCompletionSettings{}.band);
+  EXPECT_TRUE(with.success) << with.reason;
 }
 
 TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
