@@ -79,7 +79,7 @@ TEST(RestingBase, AddsPointsOnlyInTheBasePlaneBeneathTheLowerWall) {
       above = seen(2, j) <= z_min + settings.band && (seen.col(j).head<2>() - p.head<2>()).norm() < 1e-12;
     EXPECT_TRUE(above) << "added point " << p.transpose() << " has no band point above it";
   }
-  // Thinned: no two added points in one spacing square.
+  // Thinned: at most one added point per band point, and about one per spacing square along the perimeter.
   const Eigen::Index added = completed.cols() - seen.cols();
   Eigen::Index band = 0;
   for (Eigen::Index j = 0; j < seen.cols(); ++j) band += seen(2, j) <= z_min + settings.band;

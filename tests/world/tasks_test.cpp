@@ -195,11 +195,8 @@ TEST(Tasks, CabinetTasksAreSolvableByTheDemonstratedHandleGraspAndInsertion) {
     for (std::uint64_t seed = 1000; seed < 1012; ++seed) {
       const Task t = make_task(k, seed);
       const std::string mug = t.goals.front().object;
-      std::vector<const Body*> bins;
-      for (const Body& b : t.scene.world.bodies)
-        if (b.category == Category::kBin) bins.push_back(&b);
-      EXPECT_TRUE(
-          cabinet_insertion_reachable(t.scene.world.body(mug), t.scene.world.body("cabinet"), t.scene.world.body("table"), bins))
+      EXPECT_TRUE(cabinet_insertion_reachable(t.scene.world.body(mug), t.scene.world.body("cabinet"),
+                                              t.scene.world.body("table"), t.scene.world.bodies_of(Category::kBin)))
           << to_string(k) << " seed " << seed;
       const Task u = make_task(k, seed, unchecked);
       unreachable_without += !cabinet_insertion_reachable(u.scene.world.body(mug), u.scene.world.body("cabinet"), u.scene.world.body("table"));
@@ -225,7 +222,6 @@ TEST(Tasks, AFixtureInTheWayOfTheHandleGraspFailsTheReachabilityCheck) {
   ASSERT_TRUE(cabinet_insertion_reachable(mug, t.scene.world.body("cabinet"), t.scene.world.body("table")));
   Body slab = t.scene.world.body("table");
   slab.name = "slab";
-  slab.category = Category::kBin;
   slab.world_T_body.translation().z() += mug.mug->handle_height;
   EXPECT_FALSE(cabinet_insertion_reachable(mug, t.scene.world.body("cabinet"), t.scene.world.body("table"), {&slab}));
 }

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <unordered_set>
 #include <vector>
 
@@ -22,6 +23,14 @@ struct BaseCompletionSettings {
   double spacing = 0.003;
 };
 
+/// Throws InvalidArgument naming `who` unless band is finite and >= 0 and spacing finite and > 0.
+inline void validate(const BaseCompletionSettings& settings, const std::string& who) {
+  if (!(settings.band >= 0.0) || !std::isfinite(settings.band))
+    detail::fail(who + ": BaseCompletionSettings::band must be finite and >= 0");
+  if (!(settings.spacing > 0.0) || !std::isfinite(settings.spacing))
+    detail::fail(who + ": BaseCompletionSettings::spacing must be finite and > 0");
+}
+
 /// An object resting upright on a horizontal support has its base in the plane of its lowest observed point, and
 /// cameras above it see its wall down to that plane on some sides only: carried tilted, the unseen part of the
 /// bottom edge is what hangs lowest (TableClearHard seed 1003: a held mug's true bottom edge met the table while its
@@ -33,10 +42,7 @@ struct BaseCompletionSettings {
 inline descriptor::Points complete_resting_base(const descriptor::Points& cloud, const BaseCompletionSettings& settings = {}) {
   if (cloud.cols() == 0) detail::fail("complete_resting_base: the cloud is empty");
   if (!cloud.allFinite()) detail::fail("complete_resting_base: the cloud has a non-finite point");
-  if (!(settings.band >= 0.0) || !std::isfinite(settings.band))
-    detail::fail("complete_resting_base: BaseCompletionSettings::band must be finite and >= 0");
-  if (!(settings.spacing > 0.0) || !std::isfinite(settings.spacing))
-    detail::fail("complete_resting_base: BaseCompletionSettings::spacing must be finite and > 0");
+  validate(settings, "complete_resting_base");
   if (settings.band == 0.0) return cloud;
   const double z_min = cloud.row(2).minCoeff();
   std::unordered_set<std::uint64_t> taken;

@@ -91,15 +91,13 @@ struct GraspClosure {
 inline GraspClosure grasp_closure(const descriptor::Points& object_cloud, const se3::Pose& world_T_tool,
                                   const GraspClosureSettings& settings = {}) {
   const se3::Pose tool_T_world = se3::inverse(world_T_tool);
-  const Eigen::Vector3d& c = settings.region.center;
-  const Eigen::Vector3d& h = settings.region.half_extent;
   GraspClosure out;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (Eigen::Index i = 0; i < object_cloud.cols(); ++i) {
     const Eigen::Vector3d q = tool_T_world * Eigen::Vector3d(object_cloud.col(i));
     for (const auto& box : settings.keep_clear) out.keep_clear_points += contains(box, q);
-    const Eigen::Vector3d p = q - c;
-    if (std::abs(p.x()) > h.x() || std::abs(p.y()) > h.y() || std::abs(p.z()) > h.z()) continue;
+    if (!contains(settings.region, q)) continue;
+    const Eigen::Vector3d p = q - settings.region.center;
     ++out.points;
     lo = std::min(lo, p.y());
     hi = std::max(hi, p.y());

@@ -362,9 +362,7 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
     detail::fail("plan_task: PolicySettings::noise_estimate.radius must be > 0 when noise_overlap_sigmas > 0");
   if (settings.noise_samples < 1) detail::fail("plan_task: PolicySettings::noise_samples must be >= 1");
   if (settings.untrackable_goal_rounds < 0) detail::fail("plan_task: PolicySettings::untrackable_goal_rounds must be >= 0");
-  if (!(settings.resting_base.band >= 0.0) || !std::isfinite(settings.resting_base.band) ||
-      !(settings.resting_base.spacing > 0.0) || !std::isfinite(settings.resting_base.spacing))
-    detail::fail("plan_task: PolicySettings::resting_base needs a finite band >= 0 and a finite spacing > 0");
+  validate(settings.resting_base, "plan_task: PolicySettings::resting_base");
   if (settings.adapt.contact_starts.count < 0) detail::fail("plan_task: PolicySettings::adapt.contact_starts.count must be >= 0");
   for (const auto& p : goal.placements) {
     if (!observation.clouds.count(p.object)) detail::fail("plan_task: no observed cloud for goal object '" + p.object + "'");
@@ -404,8 +402,10 @@ PolicyPlan<typename R::Configuration> plan_task(const R& robot, const typename R
   std::map<std::string, std::shared_ptr<const collision::SphereCloud>> observed_clouds;
   // Objects resting upright get their unseen base (complete_resting_base): the planner carries it with them.
   for (const auto& [name, cloud] : observation.clouds) {
-    const bool complete = settings.adapt.upright_objects && settings.resting_base.band > 0.0 && shapes.count(name) > 0;
-    const descriptor::Points& observed = complete ? complete_resting_base(cloud, settings.resting_base) : cloud;
+    std::optional<descriptor::Points> completed;
+    if (settings.adapt.upright_objects && settings.resting_base.band > 0.0 && shapes.count(name) > 0)
+      completed = complete_resting_base(cloud, settings.resting_base);
+    const descriptor::Points& observed = completed ? *completed : cloud;
     observed_clouds.emplace(name, std::make_shared<const collision::SphereCloud>(
                                       collision::smooth_cloud(observed, settings.cloud_smoothing, "point cloud '" + name + "'"),
                                       settings.cloud_radius, settings.scene.cloud, "point cloud '" + name + "'"));

@@ -408,6 +408,13 @@ struct World {
     return bodies[static_cast<std::size_t>(i)];
   }
   /// Adds a body; names must be unique.
+  /// The bodies of one category, in the order they were added (pointers into `bodies`, valid until the next add).
+  std::vector<const Body*> bodies_of(Category category) const {
+    std::vector<const Body*> out;
+    for (const Body& b : bodies)
+      if (b.category == category) out.push_back(&b);
+    return out;
+  }
   Body& add(Body b) {
     if (b.name.empty() || b.name.find_first_of(" \t\n") != std::string::npos)
       detail::fail("World: body names must be non-empty without whitespace");

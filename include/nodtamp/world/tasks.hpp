@@ -230,14 +230,10 @@ inline Task make_task(TaskKind kind, std::uint64_t seed, const TaskSettings& set
         Body& b = t.scene.world.add(make_mug(mug_names[static_cast<std::size_t>(i)], m, upright_pose(c.x(), c.y(), 0.0, yaw)));
         b.support = "table";
       }
-      if (cabinet && settings.require_reachable_insertion) {
-        std::vector<const Body*> bins;
-        for (const Body& b : t.scene.world.bodies)
-          if (b.category == Category::kBin) bins.push_back(&b);
-        if (!cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet"),
-                                         t.scene.world.body("table"), bins))
-          throw detail_task::Retry{};
-      }
+      if (cabinet && settings.require_reachable_insertion &&
+          !cabinet_insertion_reachable(t.scene.world.body(mug_names[0]), t.scene.world.body("cabinet"),
+                                       t.scene.world.body("table"), t.scene.world.bodies_of(Category::kBin)))
+        throw detail_task::Retry{};
 
       break;
     } catch (const detail_task::Retry&) {
