@@ -2,6 +2,7 @@
 #include <benchmark/benchmark.h>
 
 #include "nodtamp/robot.hpp"
+#include "nodtamp/robot/ik_nlopt.hpp"
 
 namespace {
 
@@ -41,7 +42,6 @@ void BM_PandaIk(benchmark::State& state) {
   const PandaArm arm;
   Rng rng(2);
   robot::IkSettings settings;
-  settings.method = state.range(0) == 0 ? robot::IkMethod::kDampedLeastSquares : robot::IkMethod::kNlopt;
   settings.max_iterations = state.range(0) == 0 ? 100 : 200;
   int solved = 0, calls = 0;
   for (auto _ : state) {
@@ -50,7 +50,8 @@ void BM_PandaIk(benchmark::State& state) {
     const auto start = arm.random_configuration(rng);
     settings.seed = static_cast<std::uint64_t>(calls);
     state.ResumeTiming();
-    const auto result = robot::solve_ik(arm, target, settings, start);
+    const auto result = state.range(0) == 0 ? robot::solve_ik(arm, target, settings, start)
+                                            : robot::solve_ik_nlopt(arm, target, settings, start);
     solved += result.solved();
     ++calls;
   }

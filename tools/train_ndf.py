@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Trains our own NDF occupancy network (VNNOccNet, pointnet encoder) on the procedural mug data of
-tools/make_ndf_dataset, on CPU with one thread, and writes it as safetensors with the original parameter names.
+world/tools/make_ndf_dataset, on CPU with one thread, and writes it as safetensors with the original parameter names.
 
     nice -n 19 /usr/bin/python3 tools/train_ndf.py train  --train train.safetensors --test test.safetensors \
         --out data/models/ndf_mug_small.safetensors [--latent 32 --steps 4000 --batch 16 --seed 0]

@@ -8,6 +8,7 @@
 ///   time limit) returns a result struct whose `status` says why; it never throws for that.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -16,6 +17,37 @@ namespace nodtamp {
 
 /// The one random engine used across nodtamp, so that a seed reproduces a result everywhere.
 using Rng = std::mt19937_64;
+
+/// A named stream of sub-seeds: each stage that draws random numbers takes its seeds from its own stream of the
+/// caller's seed, so that results are reproducible from one seed and stages do not share draws.
+struct SeedStream {
+  std::uint64_t multiplier = 1;  ///< odd constants keep distinct seeds distinct (a bijection mod 2^64)
+  std::uint64_t offset = 0;
+  std::uint64_t stride = 1;      ///< between consecutive indices (steps, slots, rounds)
+};
+
+/// derive_seed(seed, s, i) = seed * s.multiplier + s.offset + i * s.stride (mod 2^64): the one function that derives
+/// sub-seeds (the streams are listed in seed_streams below, and the reference world's beside its generators).
+constexpr std::uint64_t derive_seed(std::uint64_t seed, SeedStream stream, std::uint64_t index = 0) {
+  return seed * stream.multiplier + stream.offset + index * stream.stride;
+}
+
+/// The library's sub-seed streams, in one place so that no two stages draw the same numbers by accident.
+namespace seed_streams {
+inline constexpr SeedStream kPlaceQueries{1, 1, 1};            ///< make_feature_library: a placement skill's queries (index: skill)
+inline constexpr SeedStream kObjectQueries{1, 999, 0};         ///< make_feature_library: an object category's queries
+inline constexpr SeedStream kRandomSkillChoice{31, 17, 0};     ///< plan_task without skill reasoning: the random skills
+inline constexpr SeedStream kTrackingIk{1, 0, 1};              ///< a tracked step's IK (index: step)
+inline constexpr SeedStream kGoalDiagnosis{1, 7, 0};           ///< IK that says what an invalid goal touches
+inline constexpr SeedStream kRigidPoseEstimate{1, 0, 101};     ///< MimicGen+'s object pose estimate (index: slot)
+inline constexpr SeedStream kSkillAdaptation{131, 0, 1};       ///< adapt_skill (index: skill)
+inline constexpr SeedStream kTransitionRrt{977, 0, 1};         ///< the transition's RRT-Connect (index: slot)
+inline constexpr SeedStream kTransitionGoals{389, 0, 1};       ///< the transition's goal sampling (index: slot)
+inline constexpr SeedStream kMoreGoalRounds{1, 0, 7919};       ///< further goal-sampling rounds (index: round)
+inline constexpr SeedStream kAdaptStep{7919, 0, 1};            ///< adapt_skill's per-step optimization (index: step)
+inline constexpr SeedStream kAnchorRetry{1, 0, 104729};        ///< adapt_skill's anchor-check retries (index: retry)
+inline constexpr SeedStream kGoalIk{1000003, 0, 1};            ///< sample_goal_configurations' IK calls (index: call)
+}  // namespace seed_streams
 
 /// Thrown for invalid input; the message says which argument and why.
 class InvalidArgument : public std::invalid_argument {

@@ -1,6 +1,6 @@
 // libFuzzer target for the demonstration reader (io/demonstration.hpp): any byte string must parse or throw
 // nodtamp::FileError. An accepted file must hold finite rigid poses for every listed frame at every step.
-#include <nodtamp/io/demonstration.hpp>
+#include <nodtamp/skills/demonstration_file.hpp>
 
 #include <sstream>
 
@@ -10,7 +10,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using nodtamp::fuzz::check;
   std::istringstream in(nodtamp::fuzz::as_string(data, size));
   try {
-    const auto file = nodtamp::io::read_demonstration(in, "fuzz");
+    const auto file = nodtamp::skills::read_demonstration(in, "fuzz");
     check(file.demonstration.rate_hz > 0.0);
     for (const auto& step : file.demonstration.steps) {
       check(step.world_T_ee_target.matrix().allFinite());

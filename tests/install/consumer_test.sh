@@ -1,10 +1,22 @@
 #!/usr/bin/env bash
-# Installs nodtamp from the build tree into a temporary prefix, then builds and runs a consumer project against it.
+# Installs nodtamp from the build tree into a temporary prefix, then builds and runs consumer projects against it:
+# one that uses the core only (and checks that it brings no FCL, NLopt or world), one that uses the world
+# component, and one that asks for a component that does not exist and must fail with a message naming it.
 set -euo pipefail
 build_dir="$1"; source_dir="$2"
 work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+here="$source_dir/tests/install"
 cmake --install "$build_dir" --prefix "$work/prefix" > "$work/install.log"
-cmake -S "$source_dir/tests/install/consumer" -B "$work/build" -DCMAKE_PREFIX_PATH="$work/prefix" -DCMAKE_BUILD_TYPE=Release > "$work/configure.log"
-cmake --build "$work/build" -j2 > "$work/build.log"
-"$work/build/consumer"
 test -f "$work/prefix/lib/cmake/nodtamp/nodtampConfigVersion.cmake"
+test -f "$work/prefix/include/nodtamp/world/run_policy.hpp"
+for project in consumer_core consumer_world; do
+  cmake -S "$here/$project" -B "$work/$project" -DCMAKE_PREFIX_PATH="$work/prefix" -DCMAKE_BUILD_TYPE=Release \
+    -DNODTAMP_DEMOS_DIR="$work/prefix/share/nodtamp/demos" > "$work/$project.configure.log"
+  cmake --build "$work/$project" -j2 > "$work/$project.build.log"
+  "$work/$project/$project"
+done
+if cmake -S "$here/consumer_bad_component" -B "$work/bad" -DCMAKE_PREFIX_PATH="$work/prefix" > "$work/bad.log" 2>&1; then
+  echo "consumer_test: a missing component configured without error" >&2; exit 1
+fi
+grep -q "has no component 'physics'" "$work/bad.log" || { cat "$work/bad.log" >&2; exit 1; }
+echo "consumer_test: core, world and a missing component behave as documented"

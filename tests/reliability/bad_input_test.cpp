@@ -17,7 +17,7 @@
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/descriptor/neural/ndf_field.hpp"
 #include "nodtamp/descriptor/query_points.hpp"
-#include "nodtamp/io/demonstration.hpp"
+#include "nodtamp/skills/demonstration_file.hpp"
 #include "nodtamp/io/mesh.hpp"
 #include "nodtamp/io/safetensors.hpp"
 #include "nodtamp/motion/motion_planner.hpp"
@@ -292,7 +292,7 @@ TEST(BadInput, DemonstrationFilesTruncatedOrCorrupted) {
   ASSERT_FALSE(text.empty());
   const auto read = [](const std::string& s) {
     std::istringstream in(s);
-    io::read_demonstration(in, "demo.txt");
+    skills::read_demonstration(in, "demo.txt");
   };
   // Cut in the middle of the step lines.
   EXPECT_THAT(file_error([&] { read(text.substr(0, text.size() / 2)); }),
@@ -311,7 +311,7 @@ TEST(BadInput, DemonstrationFilesTruncatedOrCorrupted) {
   std::string vt = text;
   vt.insert(vt.find("rate_hz"), "\v\f\n");
   EXPECT_NO_THROW(read(vt));
-  EXPECT_THAT(file_error([] { io::load_demonstration("/nonexistent/demo.txt"); }), HasSubstr("/nonexistent/demo.txt"));
+  EXPECT_THAT(file_error([] { skills::load_demonstration("/nonexistent/demo.txt"); }), HasSubstr("/nonexistent/demo.txt"));
 }
 
 TEST(BadInput, SkillLibrariesTruncatedOrCorrupted) {

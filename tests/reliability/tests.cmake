@@ -4,8 +4,5 @@ foreach(reliability_test IN ITEMS reliability_limits_test reliability_bad_input_
     target_link_libraries(${reliability_test} PRIVATE GTest::gmock)
   endif()
 endforeach()
-# The bad-input matrix loads a URDF, which needs urdfdom (as tests/robot/tests.cmake does for its URDF test).
-if(TARGET reliability_bad_input_test)
-  find_package(urdfdom REQUIRED)
-  target_link_libraries(reliability_bad_input_test PRIVATE urdfdom::urdfdom_model)
-endif()
+# The bad-input matrix loads a URDF: the urdf component.
+target_link_libraries(reliability_bad_input_test PRIVATE nodtamp::urdf)

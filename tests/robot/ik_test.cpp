@@ -2,12 +2,12 @@
 #include <gtest/gtest.h>
 
 #include "nodtamp/robot.hpp"
+#include "nodtamp/robot/ik_nlopt.hpp"
 #include "test_robots.hpp"
 
 namespace {
 
 using namespace nodtamp;
-using robot::IkMethod;
 using robot::IkSettings;
 using robot::IkStatus;
 using robot::PandaArm;
@@ -17,15 +17,20 @@ struct Rates {
   double worst_position = 0.0, worst_rotation = 0.0;
 };
 
+enum class Solver { kDampedLeastSquares, kNlopt };
+
 template <class R>
-Rates solve_random_reachable(const R& arm, int trials, IkSettings settings, std::uint64_t seed) {
+Rates solve_random_reachable(const R& arm, int trials, IkSettings settings, std::uint64_t seed,
+                             Solver solver = Solver::kDampedLeastSquares) {
   Rng rng(seed);
   Rates rates;
   for (int i = 0; i < trials; ++i) {
     const se3::Pose target = arm.tool_pose(arm.random_configuration(rng));  // reachable by construction
     settings.seed = seed * 100003 + static_cast<std::uint64_t>(i);           // random restarts differ per pose
     settings.time_limit_s = 10.0;  // generous so that sanitizer builds measure convergence, not speed
-    const auto result = robot::solve_ik(arm, target, settings, arm.random_configuration(rng));
+    const auto start = arm.random_configuration(rng);
+    const auto result = solver == Solver::kNlopt ? robot::solve_ik_nlopt(arm, target, settings, start)
+                                                 : robot::solve_ik(arm, target, settings, start);
     if (!result.solved()) continue;
     ++rates.solved;
     const auto d = se3::distance(arm.tool_pose(result.q), target);
@@ -48,9 +53,8 @@ TEST(Ik, PandaSolvesAThousandRandomReachablePoses) {
 TEST(Ik, PandaWithNloptSolvesRandomReachablePoses) {
   const PandaArm arm;
   IkSettings settings;
-  settings.method = IkMethod::kNlopt;
   settings.max_iterations = 200;
-  const Rates rates = solve_random_reachable(arm, 200, settings, 22);
+  const Rates rates = solve_random_reachable(arm, 200, settings, 22, Solver::kNlopt);
   EXPECT_GE(rates.solved, 199);
   EXPECT_LT(rates.worst_position, 0.5e-3);
   EXPECT_LT(rates.worst_rotation, 0.005);

@@ -1,3 +1,4 @@
-# The URDF loader needs urdfdom (Debian liburdfdom-dev, installed by scripts/setup).
-find_package(urdfdom REQUIRED)
-target_link_libraries(robot_urdf_arm_test PRIVATE urdfdom::urdfdom_model)
+# The URDF loader is the urdf component (urdfdom; Debian liburdfdom-dev, installed by scripts/setup); the NLopt IK
+# the nlopt component.
+target_link_libraries(robot_urdf_arm_test PRIVATE nodtamp::urdf)
+target_link_libraries(robot_ik_test PRIVATE nodtamp::nlopt)

@@ -15,8 +15,8 @@
 ///   p's side of the surface); a convex edge is rounded and a curved surface flattened by up to radius^2 / (2 rho).
 ///
 /// Why: a planner that makes each observed point a sphere turns noise into false contacts (an observed wall is a
-/// slab about 4 sigma thick); PolicySettings::noise_overlap_sigmas uses sigma^ to tell an overlap that the noise
-/// explains from a collision, and PolicySettings::cloud_smoothing can thin the slabs.
+/// slab about 4 sigma thick); SkillSimulationSettings::noise_overlap_sigmas uses sigma^ to tell an overlap that the noise
+/// explains from a collision, and ObservedSceneSettings::cloud_smoothing can thin the slabs.
 ///
 /// Points with fewer than min_neighbours neighbours (the point itself included) are left out of the estimate and
 /// kept unchanged by the filter. Deterministic: the results depend only on the points and their order. Thread
@@ -39,7 +39,7 @@ struct CloudNeighbourhoodSettings {
   double radius = 0.015;   ///< m: the neighbourhood fitted around each point; 0 turns smoothing off
   int min_neighbours = 8;  ///< fewer neighbours than this (the point included): the point is left as it is
 };
-/// The filter's settings; smoothing is off by default in the policy (PolicySettings::cloud_smoothing).
+/// The filter's settings; smoothing is off by default in the policy (ObservedSceneSettings::cloud_smoothing).
 using CloudSmoothingSettings = CloudNeighbourhoodSettings;
 
 /// Throws InvalidArgument naming the field that is out of range.

@@ -212,7 +212,7 @@ class Scene {
   }
   /// Lets robot `link` overlap the obstacle cloud `name` by up to `depth` metres before it counts as a contact: the
   /// link's spheres are tested against that cloud with their radius less depth (what is left below zero comes off
-  /// the cloud's point radius). For sensor noise (PolicySettings::noise_overlap_sigmas); kept by name like
+  /// the cloud's point radius). For sensor noise (SkillSimulationSettings::noise_overlap_sigmas); kept by name like
   /// allow_contact; boxes and spheres, which carry no noise, are checked in full. depth 0 restores the full check.
   /// Throws InvalidArgument for a negative or non-finite depth or an unknown link.
   void set_link_overlap(const std::string& name, int link, double depth) {
@@ -818,7 +818,7 @@ class Scene {
   /// contact: each of the held object's cover spheres is tested against that obstacle with its radius less depth
   /// (what is left below zero comes off the obstacle's own sphere or point radius; against a box the radius stops
   /// at 0). For sensor noise: two observed clouds of objects that do not touch overlap by what their noise adds
-  /// (PolicySettings::noise_overlap_sigmas). depth 0 restores the full check; allow_held_contact ignores the pair.
+  /// (SkillSimulationSettings::noise_overlap_sigmas). depth 0 restores the full check; allow_held_contact ignores the pair.
   /// Throws InvalidArgument for a negative or non-finite depth.
   void set_held_overlap(const std::string& held, const std::string& obstacle, double depth) {
     if (!std::isfinite(depth) || !(depth >= 0.0))

@@ -52,7 +52,7 @@ GoalSamples<typename R::Configuration> sample_goal_configurations(const R& robot
   const std::function<bool(const Configuration&)> accept = [&](const Configuration& q) { return checker.valid(q); };
   for (int call = 0; call < settings.max_ik_calls && static_cast<int>(out.goals.size()) < settings.num_goals; ++call) {
     robot::IkSettings ik = settings.ik;
-    ik.seed = settings.seed * 1000003ULL + static_cast<std::uint64_t>(call);
+    ik.seed = derive_seed(settings.seed, seed_streams::kGoalIk, static_cast<std::uint64_t>(call));
     std::optional<Configuration> initial;
     if (call == 0 && settings.first_from_start && detail_rrt::limits_violation(robot, start).empty()) initial = start;
     const auto r = robot::solve_ik(robot, world_T_tool, ik, initial, accept);

@@ -57,7 +57,7 @@ struct Attachment {
       : world_T_ee_grasp(world_T_ee_grasp_), observed_bottom_z(observed_bottom_z_) {}
   se3::Pose world_T_ee_grasp = se3::Pose::Identity();  ///< hand pose when the object was grasped
   /// The grasp as adapted is world_T_ee_grasp * grasp_roll^-1: a parallel-jaw hand holds the same way turned half a
-  /// turn about its approach axis, and the policy may execute the turned twin (see PolicySettings::use_hand_symmetry).
+  /// turn about its approach axis, and the policy may execute the turned twin (see SkillSimulationSettings::use_hand_symmetry).
   /// Demonstrated hand poses relative to a fixture are then turned the same way.
   se3::Pose grasp_roll = se3::Pose::Identity();
   /// The demonstrated grasp of the skill that picked the object up (its object_T_ee at the contact step). With it a
@@ -333,7 +333,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
   };
   auto run = [&](std::size_t t, const std::optional<std::size_t>& from) {
     optimize::OptimizeSettings s = from ? settings.next_steps : (hand_anchored ? settings.placement_step : settings.first_step);
-    s.seed = settings.seed * 7919 + t;
+    s.seed = derive_seed(settings.seed, seed_streams::kAdaptStep, t);
     if (settings.upright_objects) {
       s.upright = optimize::UprightConstraint{Eigen::Vector3d::UnitZ(), (skill.world_T_object_demo * skill.object_T_frame[t]).linear()};
       // Starts about the cloud's centre rather than the field's centre hint: the hint derives translations from
@@ -398,7 +398,8 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
     for (int retry = 1; retry <= settings.prior_retries && off_prior(T_z[anchor]); ++retry) {
       const se3::Pose previous = T_z[anchor];
       auto s = settings.first_step;
-      s.seed = settings.seed * 7919 + anchor + 104729ULL * static_cast<std::uint64_t>(retry);
+      s.seed = derive_seed(derive_seed(settings.seed, seed_streams::kAdaptStep, anchor), seed_streams::kAnchorRetry,
+                          static_cast<std::uint64_t>(retry));
       const auto r = optimize::optimize(field, object_shape, frame_queries, z[anchor], s);
       ++out.optimizations;
       out.query_evaluations += r.query_evaluations;

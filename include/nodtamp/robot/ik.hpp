@@ -3,13 +3,11 @@
 /// Inverse kinematics generic over the Robot concept: find q within the joint limits with
 /// tool_pose(q) = world_T_tool_target, to stated position and rotation tolerances.
 ///
-/// Two local solvers, both bounded by the joint limits, inside one seeded random-restart loop:
-/// - kDampedLeastSquares (default): Levenberg-Marquardt on the 6-vector error [p* - p; log(R* R^T)] with
-///   dq = J^T (J J^T + lambda I)^-1 e, the result clamped to the limits. Converges in 5-20 steps.
-/// - kNlopt: NLopt's SLSQP on f(q) = 1/2 |p - p*|^2 + 1/2 |R - R*|_F^2 with the joint limits as bounds.
+/// One seeded random-restart loop around a local solver bounded by the joint limits. solve_ik's local solver is
+/// damped least squares (Levenberg-Marquardt on the 6-vector error [p* - p; log(R* R^T)] with
+/// dq = J^T (J J^T + lambda I)^-1 e, the result clamped to the limits; 5-20 steps). robot/ik_nlopt.hpp adds
+/// solve_ik_nlopt, the same loop around NLopt's SLSQP (its own header: only its users need NLopt).
 /// Thread safety: solve_ik is reentrant; it only reads the robot.
-
-#include <nlopt.hpp>
 
 #include <Eigen/Dense>
 #include <chrono>
@@ -22,8 +20,6 @@
 #include "nodtamp/robot/robot_concept.hpp"
 
 namespace nodtamp::robot {
-
-enum class IkMethod { kDampedLeastSquares, kNlopt };
 
 enum class IkStatus {
   kSolved,        ///< within both tolerances (and accepted)
@@ -51,7 +47,6 @@ struct IkSettings {
   int max_iterations = 100;          ///< local-solver iterations per attempt
   double time_limit_s = 0.05;        ///< wall-clock budget for the whole call
   std::uint64_t seed = 0;            ///< seeds the random restarts
-  IkMethod method = IkMethod::kDampedLeastSquares;
   /// Early exit as unreachable: after this many attempts, if no attempt came closer than unreachable_distance.
   int unreachable_after_attempts = 8;
   double unreachable_distance = 0.25;  ///< metres
@@ -134,65 +129,13 @@ int damped_least_squares(const R& robot, const se3::Pose& target, const IkSettin
   return it;
 }
 
-/// One bounded NLopt SLSQP descent from q; returns iterations (function evaluations) used.
-template <Robot R>
-int nlopt_descent(const R& robot, const se3::Pose& target, const IkSettings& settings, typename R::Configuration& q) {
-  const int n = robot.dof();
-  struct Data {
-    const R* robot;
-    const se3::Pose* target;
-    int evaluations = 0;
-  } data{&robot, &target, 0};
-  nlopt::opt opt(nlopt::LD_SLSQP, static_cast<unsigned>(n));
-  const auto lo = robot.lower_limits();
-  const auto hi = robot.upper_limits();
-  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + n));
-  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + n));
-  opt.set_maxeval(settings.max_iterations);
-  // The cost is quadratic in the errors: stop once it is well below the tolerances squared.
-  const double tol = std::min(settings.position_tolerance, settings.rotation_tolerance);
-  opt.set_stopval(0.01 * tol * tol);
-  opt.set_xtol_abs(1e-12);
-  opt.set_min_objective(
-      [](unsigned dim, const double* x, double* grad, void* user) -> double {
-        auto* d = static_cast<Data*>(user);
-        ++d->evaluations;
-        typename R::Configuration qq(static_cast<Eigen::Index>(dim));
-        for (unsigned i = 0; i < dim; ++i) qq[i] = x[i];
-        const se3::Pose T = d->robot->tool_pose(qq);
-        const Eigen::Vector3d dp = T.translation() - d->target->translation();
-        const Eigen::Matrix3d dR = T.linear() - d->target->linear();
-        if (grad) {
-          const auto J = d->robot->tool_jacobian(qq);
-          for (unsigned j = 0; j < dim; ++j) {
-            // d/dq_j of 1/2 |R - R*|_F^2 = <R - R*, hat(w_j) R>_F, with w_j the angular column of J.
-            const Eigen::Matrix3d dRj = so3::hat(J.template block<3, 1>(3, j)) * T.linear();
-            grad[j] = dp.dot(J.template block<3, 1>(0, j)) + (dR.cwiseProduct(dRj)).sum();
-          }
-        }
-        return 0.5 * dp.squaredNorm() + 0.5 * dR.squaredNorm();
-      },
-      &data);
-  std::vector<double> x(q.data(), q.data() + n);
-  double f = 0.0;
-  try {
-    opt.optimize(x, f);
-  } catch (const std::exception&) {
-    // NLopt signals roundoff-limited or forced stops by exceptions; x still holds its best point.
-  }
-  for (int i = 0; i < n; ++i) q[i] = x[static_cast<std::size_t>(i)];
-  clamp_to_limits(robot, q);
-  return data.evaluations;
-}
 
-}  // namespace detail_ik
-
-/// Solves tool_pose(q) = world_T_tool_target within the tolerances; see IkStatus for why it may fail.
-/// Throws InvalidArgument for a non-finite or non-rigid target, bad settings, or an invalid initial configuration.
-template <Robot R>
-IkResult<R> solve_ik(const R& robot, const se3::Pose& world_T_tool_target, const IkSettings& settings = {},
-                     const std::optional<typename R::Configuration>& initial = std::nullopt,
-                     const std::function<bool(const typename R::Configuration&)>& accept = {}) {
+/// The restart loop of solve_ik around `descend(q)`, a local solver that moves q towards the target within the
+/// limits and returns the iterations it used.
+template <Robot R, class LocalDescent>
+IkResult<R> solve_ik_with(const R& robot, const se3::Pose& world_T_tool_target, const IkSettings& settings,
+                          const std::optional<typename R::Configuration>& initial,
+                          const std::function<bool(const typename R::Configuration&)>& accept, LocalDescent&& descend) {
   using Clock = std::chrono::steady_clock;
   se3::require_pose(world_T_tool_target, "IK target pose");
   if (!(settings.position_tolerance > 0.0) || !(settings.rotation_tolerance > 0.0))
@@ -218,9 +161,7 @@ IkResult<R> solve_ik(const R& robot, const se3::Pose& world_T_tool_target, const
       return result;
     }
     typename R::Configuration q = (attempt == 0 && initial) ? *initial : robot.random_configuration(rng);
-    result.iterations += settings.method == IkMethod::kNlopt
-                             ? detail_ik::nlopt_descent(robot, world_T_tool_target, settings, q)
-                             : detail_ik::damped_least_squares(robot, world_T_tool_target, settings, q);
+    result.iterations += descend(q);
     ++result.attempts;
     const auto d = se3::distance(robot.tool_pose(q), world_T_tool_target);
     closest_position = std::min(closest_position, d.translation);
@@ -258,6 +199,21 @@ IkResult<R> solve_ik(const R& robot, const se3::Pose& world_T_tool_target, const
                                       " attempts; best position error " + std::to_string(result.position_error) +
                                       " m, rotation error " + std::to_string(result.rotation_error) + " rad";
   return result;
+}
+
+}  // namespace detail_ik
+
+/// Solves tool_pose(q) = world_T_tool_target within the tolerances by damped least squares; see IkStatus for why it
+/// may fail. Throws InvalidArgument for a non-finite or non-rigid target, bad settings, or an invalid initial
+/// configuration.
+template <Robot R>
+IkResult<R> solve_ik(const R& robot, const se3::Pose& world_T_tool_target, const IkSettings& settings = {},
+                     const std::optional<typename R::Configuration>& initial = std::nullopt,
+                     const std::function<bool(const typename R::Configuration&)>& accept = {}) {
+  return detail_ik::solve_ik_with(robot, world_T_tool_target, settings, initial, accept,
+                                  [&](typename R::Configuration& q) {
+                                    return detail_ik::damped_least_squares(robot, world_T_tool_target, settings, q);
+                                  });
 }
 
 }  // namespace nodtamp::robot

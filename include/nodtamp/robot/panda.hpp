@@ -12,6 +12,7 @@
 #include <cmath>
 #include <numbers>
 #include <span>
+#include <vector>
 
 #include "nodtamp/robot/robot_concept.hpp"
 
@@ -105,6 +106,59 @@ class PandaArm {
     world_T_links[kRightFinger].matrix() = world_T_hand * hand_T_finger;
   }
 
+  /// The same frames as link_poses(q) as rotation + translation (RobotWithLinkFrames), about 3x fewer operations:
+  /// 3x3 frames, and the DH twists alpha in {0, +-pi/2} applied as column swaps. Collision checking's largest single
+  /// cost is this kinematics.
+  void link_frames(const Configuration& q, std::span<LinkFrame> frames) const {
+    if (frames.size() < static_cast<std::size_t>(kNumLinks)) detail::fail("link_frames needs room for 11 frames");
+    Eigen::Matrix3d Rw = world_T_base_.linear();
+    Eigen::Vector3d tw = world_T_base_.translation();
+    frames[0].R = Rw;
+    frames[0].t = tw;
+    for (int i = 0; i < kDof; ++i) {
+      // Rot_x(alpha): columns (c0, c1, c2) -> (c0, ca c1 + sa c2, -sa c1 + ca c2).
+      const auto joint = static_cast<std::size_t>(i);
+      Eigen::Vector3d c0 = Rw.col(0), c1, c2;
+      if (kDhSinAlpha[joint] == 0) {
+        c1 = Rw.col(1);
+        c2 = Rw.col(2);
+      } else if (kDhSinAlpha[joint] == 1) {
+        c1 = Rw.col(2);
+        c2 = -Rw.col(1);
+      } else {
+        c1 = -Rw.col(2);
+        c2 = Rw.col(1);
+      }
+      tw += kDhA[joint] * c0;
+      const double cq = std::cos(q[i]), sq = std::sin(q[i]);
+      Rw.col(0) = cq * c0 + sq * c1;
+      Rw.col(1) = cq * c1 - sq * c0;
+      Rw.col(2) = c2;
+      tw += kDhD[joint] * c2;
+      frames[joint + 1].R = Rw;
+      frames[joint + 1].t = tw;
+    }
+    // Hand: Trans_z(kFlangeOffset) Rot_z(-pi/4) from link7.
+    tw += kFlangeOffset * Rw.col(2);
+    const double c = std::sqrt(0.5), s = -std::sqrt(0.5);
+    Eigen::Matrix3d Rh;
+    Rh.col(0) = c * Rw.col(0) + s * Rw.col(1);
+    Rh.col(1) = c * Rw.col(1) - s * Rw.col(0);
+    Rh.col(2) = Rw.col(2);
+    frames[kHand].R = Rh;
+    frames[kHand].t = tw;
+    const Eigen::Vector3d finger_base = tw + kFingerJointOffset * Rh.col(2);
+    const Eigen::Vector3d half_gap = (0.5 * finger_opening_) * Rh.col(1);
+    frames[kLeftFinger].R = Rh;
+    frames[kLeftFinger].t = finger_base + half_gap;
+    frames[kRightFinger].R = Rh;
+    frames[kRightFinger].t = finger_base - half_gap;
+  }
+
+  /// The link held objects move with, and the links that may touch them (RobotWithHand).
+  static constexpr int hand_link() { return kHand; }
+  static std::vector<int> finger_links() { return {kLeftFinger, kRightFinger}; }
+
   /// world_T_flange: link7 moved 0.107 m along its z axis.
   se3::Pose flange_pose(const Configuration& q) const {
     Eigen::Matrix4d T = world_T_base_.matrix();
@@ -177,13 +231,19 @@ class PandaArm {
     return a >= 5;                       // link5, link6, link7 against the hand and fingers
   }
 
+  /// Modified DH parameters (panda.md). alpha is 0 or +-pi/2: its cosines and sines are stored exactly so that no
+  /// 6e-17 noise enters.
+  static constexpr std::array<double, 7> kDhA = {0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088};
+  static constexpr std::array<double, 7> kDhD = {0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0};
+  static constexpr std::array<double, 7> kDhCosAlpha = {1, 0, 0, 0, 0, 0, 0};
+  static constexpr std::array<double, 7> kDhSinAlpha = {0, -1, 1, 1, -1, 1, 1};
+
   /// Modified DH: Rot_x(alpha_i) Trans_x(a_i) Rot_z(q_i) Trans_z(d_i).
   static Eigen::Matrix4d joint_transform(int i, double qi) {
-    static constexpr std::array<double, 7> a = {0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088};
-    static constexpr std::array<double, 7> d = {0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0};
-    // alpha is 0 or +-pi/2: store exact cosines and sines so that no 6e-17 noise enters.
-    static constexpr std::array<double, 7> ca = {1, 0, 0, 0, 0, 0, 0};
-    static constexpr std::array<double, 7> sa = {0, -1, 1, 1, -1, 1, 1};
+    const auto& a = kDhA;
+    const auto& d = kDhD;
+    const auto& ca = kDhCosAlpha;
+    const auto& sa = kDhSinAlpha;
     const double cq = std::cos(qi), sq = std::sin(qi);
     Eigen::Matrix4d T;
     T << cq, -sq, 0.0, a[i],                          //
@@ -265,5 +325,7 @@ class PandaArm {
 
 static_assert(Robot<PandaArm>);
 static_assert(SphereRobot<PandaArm>);
+static_assert(RobotWithLinkFrames<PandaArm>);
+static_assert(RobotWithHand<PandaArm>);
 
 }  // namespace nodtamp::robot

@@ -11,6 +11,7 @@
 #include <random>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "nodtamp/common.hpp"
 #include "nodtamp/se3/se3.hpp"
@@ -57,6 +58,32 @@ concept SphereRobot = Robot<R> && requires(const R& robot, int link_a, int link_
   { robot.collision_spheres() } -> std::convertible_to<std::span<const LinkSphere>>;
   // True when links a and b never need a self-collision check (adjacent links, or links that cannot meet).
   { robot.self_collision_excluded(link_a, link_b) } -> std::convertible_to<bool>;
+};
+
+/// One link frame as the collision checker uses it: world_p = R * link_p + t (the rotation and translation of
+/// world_T_link).
+struct LinkFrame {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+};
+
+/// Optional fast path for collision checking: a robot that computes its link frames more cheaply than link_poses
+/// (collision::LinkKinematics uses it when present). The frames must equal link_poses(q) (nodtamp::testing::check_robot checks it).
+template <class R>
+concept RobotWithLinkFrames = Robot<R> && requires(const R& robot, const typename R::Configuration& q,
+                                                   std::span<LinkFrame> frames) {
+  // Writes num_links() frames, the same as link_poses(q) (rotation and translation of each world_T_link).
+  { robot.link_frames(q, frames) } -> std::same_as<void>;
+};
+
+/// Optional: a robot with a hand that holds objects. The policy attaches a held object's cloud to hand_link() and
+/// lets the finger_links() touch it; without these members PolicySettings says which links they are.
+template <class R>
+concept RobotWithHand = Robot<R> && requires(const R& robot) {
+  // The link a held object moves with.
+  { robot.hand_link() } -> std::convertible_to<int>;
+  // The links that may touch a held object (the fingers).
+  { robot.finger_links() } -> std::convertible_to<std::vector<int>>;
 };
 
 /// Throws InvalidArgument unless q has the robot's size, is finite and lies within its limits (+- tolerance).

@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# The tests that run again under the sanitizers (tests/sanitizer_tests.txt) carry the extra label "sanitize".
+file(STRINGS ${PROJECT_SOURCE_DIR}/tests/sanitizer_tests.txt NODTAMP_SANITIZER_TESTS REGEX "^[a-z]")
+
+# nodtamp_add_gtest(<target> <source> <label> [LINK targets...]): one GoogleTest executable of our own, registered
+# test by test with ctest under <label>. Used by tests/ (the core) and world/tests/ (the reference world).
+function(nodtamp_add_gtest target source label)
+  cmake_parse_arguments(ARG "" "" "LINK" ${ARGN})
+  add_executable(${target} ${source})
+  target_link_libraries(${target} PRIVATE nodtamp::nodtamp ${ARG_LINK} nodtamp_project_flags GTest::gtest
+                        GTest::gtest_main)
+  target_compile_definitions(${target} PRIVATE
+    NODTAMP_TEST_DATA_DIR="${NODTAMP_TEST_DATA_DIR}" NODTAMP_SOURCE_DATA_DIR="${NODTAMP_SOURCE_DATA_DIR}"
+    NODTAMP_SHARED_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference")
+  set(labels ${label})
+  if(target IN_LIST NODTAMP_SANITIZER_TESTS)
+    list(APPEND labels sanitize)
+  endif()
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+endfunction()

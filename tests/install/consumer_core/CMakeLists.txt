@@ -1,0 +1,16 @@
+# A project outside the source tree that uses only the installed core component: no FCL, NLopt, urdfdom or world.
+cmake_minimum_required(VERSION 3.20)
+project(nodtamp_consumer_core LANGUAGES CXX)
+find_package(nodtamp CONFIG REQUIRED)
+# The core's promise: finding it brings Eigen only.
+foreach(dependency IN ITEMS fcl ccd NLopt::nlopt urdfdom::urdfdom_model nodtamp::world nodtamp::fcl)
+  if(TARGET ${dependency})
+    message(FATAL_ERROR "find_package(nodtamp) without components defined ${dependency}")
+  endif()
+endforeach()
+get_target_property(core_links nodtamp::nodtamp INTERFACE_LINK_LIBRARIES)
+if(NOT core_links STREQUAL "Eigen3::Eigen")
+  message(FATAL_ERROR "nodtamp::nodtamp links '${core_links}', expected Eigen3::Eigen only")
+endif()
+add_executable(consumer_core main.cpp)
+target_link_libraries(consumer_core PRIVATE nodtamp::nodtamp)
