@@ -23,7 +23,7 @@ echo "| file | CPU s | peak MB |"
 echo "|---|---|---|"
 measure "umbrella nodtamp/nodtamp.hpp, empty main" "$root/benchmarks/compile_cost/umbrella.cpp"
 measure "IK + scene + RRT-Connect for PandaArm, header-only" "$root/benchmarks/compile_cost/ik_scene_rrt.cpp"
-measure "IK + scene + RRT-Connect for PandaArm, with nodtamp/instantiations/panda.hpp" \
+measure "IK + scene + RRT-Connect for PandaArm, with nodtamp/instantiations/panda_motion.hpp" \
   "$root/benchmarks/compile_cost/ik_scene_rrt.cpp" -DNODTAMP_USE_INSTANTIATIONS
 if ((per_header)); then
   (cd "$root/include" && find nodtamp -name '*.hpp' | sort) | while read -r header; do

@@ -5,7 +5,7 @@
 #include <nodtamp/robot/ik.hpp>
 #include <nodtamp/robot/panda.hpp>
 #ifdef NODTAMP_USE_INSTANTIATIONS
-#include <nodtamp/instantiations/panda.hpp>
+#include <nodtamp/instantiations/panda_motion.hpp>
 #endif
 
 #include <cstdio>

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -14,7 +15,10 @@
 #include <optional>
 #include <regex>
 #include <set>
+#include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/policy/nodtamp_policy.hpp"
@@ -36,9 +40,9 @@ world::ObservationSettings full_surface() {
 }
 
 // The range tests' seeds: outside the harness's evaluation seeds (table1 --seed 1000, 50 trials), on which the
-// mechanisms were found and tuned. Every trial of a range is run once per process and shared by the tests that read
-// it (PolicyTest::trial_of); the rates quoted below were measured with these seeds at the commit this file was
-// written for.
+// mechanisms were found and tuned. A trial is run once per process and shared by the tests that read it
+// (PolicyTest::trial_of; under ctest each test has its own process and runs the trials it reads). The rates quoted
+// below were measured with these seeds when this file was written.
 constexpr std::uint64_t kFirstSeed = 3000;
 constexpr int kSeedCount = 8;
 
@@ -537,7 +541,7 @@ TEST_F(PolicyTest, GoalsAreSampledUntilIKFollowsTheSkillAndTheLiftAfterIt) {
   // (untrackable_goal_rounds; TableClearHard 1026), and a grasp's goal must also let IK follow the lift after it
   // (goals_follow_lift; MugInsertion 1041). Off, a goal is chosen only for reaching the skill's first pose: no more
   // successes than with them. Measured on MugInsertion seeds 3000-3007, on / off: 7 / 7 of 8 (neither shows on this
-  // range: the noise-aware check, added since, leaves fewer skills that only a later round can follow).
+  // range: no trial there needs a later sampling round).
   for (const std::uint64_t seed : seed_range()) {
     const Trial& off = trial_of(world::TaskKind::kMugInsertion, seed, kNoGoalSelection);
     EXPECT_FALSE(logged(off, "sampling round")) << describe(world::TaskKind::kMugInsertion, seed, kNoGoalSelection);
@@ -559,7 +563,7 @@ TEST_F(PolicyTest, AGraspApproachesFromAGoalWhoseWayInClearsTheScene) {
   // A grasp's goal configuration is chosen for an approach, up to the closing step, that clears the observed scene
   // (MugInsertion 1004, 1021 and 1048 swept the forearm through the table on the way in), and the tracked skills are
   // checked against it; check_skill_collisions off turns both off. Measured on MugInsertion seeds 3000-3007, on /
-  // off: 7 / 6 of 8 (3007 off: a finger meets the table at execution).
+  // off: 7 / 6 of 8 (off, 3007's plan collides at execution; 3004 fails planning either way).
   const int on = success_count(world::TaskKind::kMugInsertion, kDefault);
   EXPECT_GE(on, success_count(world::TaskKind::kMugInsertion, kNoSkillCollisions));
   EXPECT_GE(on, 7 - kMarginSeeds);
@@ -588,35 +592,33 @@ TEST_F(PolicyTest, AHeldMugCarriesItsUnseenBaseAwayFromTheTable) {
 TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
   // After a grasp, a straight lift that IK cannot follow to its end is kept when the object got min_partial_lift off
   // its support, and the transition to the next skill goes on from there (MugInsertion 1033 and 1049). Over the
-  // ranges with the defaults (TableClearHard) and with goals not chosen for their lift (MugInsertion), every kept
-  // lift stopped at least min_partial_lift up and its plan went on to the motion to the next skill (planned, or
-  // failed planning it). Seeds 3000-3007: TableClearHard 3003 keeps one; the count is printed, not asserted.
+  // TableClearHard range every kept lift stopped at least min_partial_lift up and its plan went on to the motion to
+  // the next skill (planned, or failed planning it). Seeds 3000-3007: 3003 keeps one (MugInsertion keeps none there,
+  // with or without goals chosen for their lift); the count is printed, not asserted.
   const double min_partial_lift = policy::SkillSimulationSettings{}.min_partial_lift;
+  const world::TaskKind kind = world::TaskKind::kTableClearHard;
   int kept = 0;
-  for (const auto& [kind, variant] : {std::pair{world::TaskKind::kTableClearHard, &kDefault},
-                                      std::pair{world::TaskKind::kMugInsertion, &kNoGoalSelection}}) {
-    for (const std::uint64_t seed : seed_range()) {
-      const auto& log = trial_of(kind, seed, *variant).plan.log;
-      const std::string where = describe(kind, seed, *variant);
-      for (std::size_t i = 0; i < log.size(); ++i) {
-        const auto at = log[i].find("stopped ");
-        if (log[i].find("the lift after") == std::string::npos || at == std::string::npos) continue;
-        ++kept;
-        EXPECT_GE(std::stod(log[i].substr(at + 8)), min_partial_lift) << where << ": " << log[i];
-        bool went_on = false;
-        std::smatch m;
-        for (std::size_t j = i + 1; j < log.size() && !went_on; ++j) {
-          if (log[j].rfind("  motion to ", 0) == 0) went_on = true;
-          if (std::regex_search(log[j], m, kSimulatedLine)) {
-            went_on = log[j].find("motion planning to the start of") != std::string::npos;
-            break;
-          }
+  for (const std::uint64_t seed : seed_range()) {
+    const auto& log = trial_of(kind, seed, kDefault).plan.log;
+    const std::string where = describe(kind, seed, kDefault);
+    for (std::size_t i = 0; i < log.size(); ++i) {
+      const auto at = log[i].find("stopped ");
+      if (log[i].find("the lift after") == std::string::npos || at == std::string::npos) continue;
+      ++kept;
+      EXPECT_GE(std::stod(log[i].substr(at + 8)), min_partial_lift) << where << ": " << log[i];
+      bool went_on = false;
+      std::smatch m;
+      for (std::size_t j = i + 1; j < log.size() && !went_on; ++j) {
+        if (log[j].rfind("  motion to ", 0) == 0) went_on = true;
+        if (std::regex_search(log[j], m, kSimulatedLine)) {
+          went_on = log[j].find("motion planning to the start of") != std::string::npos;
+          break;
         }
-        EXPECT_TRUE(went_on) << where << ": " << log[i];
       }
+      EXPECT_TRUE(went_on) << where << ": " << log[i];
     }
   }
-  std::printf("[ count    ] %d lifts kept over %d trials\n", kept, 2 * kSeedCount);
+  std::printf("[ count    ] %d lifts kept over %d TableClearHard trials\n", kept, kSeedCount);
   // The lift that ends a pick is the goal, never cut short: a planned pick lifts the hand the whole lift_height.
   // (MugPicking seed 1041 without motion planning stopped 4 cm up when the final lift could be partial.)
   for (const std::uint64_t seed : seed_range()) {
@@ -639,12 +641,13 @@ TEST_F(PolicyTest, ALiftIKCannotFinishIsKeptWhenTheObjectIsOffItsSupport) {
 TEST_F(PolicyTest, AFailedTaskReportsTheBestPlansFailure) {
   // The plans after the first are fallbacks: the reason a user reads is that of the first plan simulated ("plan K
   // failed: <reason>" in the log), with how many plans were tried; the log keeps every plan's. Over the ranges above
-  // (run here when this test runs alone); seeds 3000-3007 give 11 failed trials that tried more than one plan.
+  // (run here when this test runs alone, as under ctest); seeds 3000-3007 give 5 failed trials that tried more than
+  // one plan.
   int reported = 0;
   const std::vector<std::pair<world::TaskKind, const Variant*>> ranges = {
       {world::TaskKind::kMugInsertion, &kDefault},
-      {world::TaskKind::kMugInsertion, &kNoisyFullCheck},
-      {world::TaskKind::kTableClearHard, &kDefault}};
+      {world::TaskKind::kTableClearHard, &kDefault},
+      {world::TaskKind::kTableClearHard, &kNoGraspRetries}};
   for (const auto& [kind, variant] : ranges) {
     for (const std::uint64_t seed : seed_range()) {
       const Trial& t = trial_of(kind, seed, *variant);

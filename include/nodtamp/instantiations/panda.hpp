@@ -14,31 +14,14 @@
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/descriptor/neural/ndf_field.hpp"
 #include "nodtamp/motion/motion_planner.hpp"
+#include "nodtamp/instantiations/panda_motion.hpp"
 #include "nodtamp/motion/rrt_connect.hpp"
 #include "nodtamp/policy/nodtamp_policy.hpp"
 #include "nodtamp/robot/ik.hpp"
 #include "nodtamp/robot/panda.hpp"
 
-// Three lists (each compiled in its own file of the library, so that a build can compile them in parallel), expanded
-// inside namespace nodtamp as declarations here (extern) and as definitions in src/instantiations_panda_*.cpp.
-#define NODTAMP_PANDA_MOTION_INSTANTIATIONS(PREFIX)                                                                         \
-  PREFIX template robot::IkResult<robot::PandaArm> robot::solve_ik(                                                  \
-      const robot::PandaArm&, const se3::Pose&, const robot::IkSettings&,                                            \
-      const std::optional<robot::PandaArm::Configuration>&,                                                          \
-      const std::function<bool(const robot::PandaArm::Configuration&)>&);                                            \
-  PREFIX template motion::PlanResult<robot::PandaArm::Configuration>                                                 \
-  motion::rrt_connect(const robot::PandaArm&,                                                                        \
-                                 const collision::Scene<robot::PandaArm>&,                                           \
-                                 const robot::PandaArm::Configuration&,                                              \
-                                 std::span<const robot::PandaArm::Configuration>,                                    \
-                                 const motion::RrtConnectSettings&);                                                 \
-  PREFIX template motion::PlanResult<robot::PandaArm::Configuration>                                                 \
-  motion::rrt_connect(const robot::PandaArm&,                                                                        \
-                                 const collision::Scene<robot::PandaArm>&,                                           \
-                                 const robot::PandaArm::Configuration&,                                              \
-                                 const robot::PandaArm::Configuration&,                                              \
-                                 const motion::RrtConnectSettings&);
-
+// Two lists (each compiled in its own file of the library, so that a build compiles them in parallel), expanded inside
+// namespace nodtamp as declarations here (extern) and as definitions in src/instantiations_panda_*.cpp.
 #define NODTAMP_PANDA_ANALYTIC_POLICY_INSTANTIATIONS(PREFIX)                                                         \
   PREFIX template policy::PolicyPlan<robot::PandaArm::Configuration>                                                 \
   policy::plan_task(const robot::PandaArm&, const robot::PandaArm::Configuration&,                                   \
@@ -56,7 +39,6 @@
                                const policy::PolicySettings&);
 
 namespace nodtamp {
-NODTAMP_PANDA_MOTION_INSTANTIATIONS(extern)
 NODTAMP_PANDA_ANALYTIC_POLICY_INSTANTIATIONS(extern)
 NODTAMP_PANDA_NEURAL_POLICY_INSTANTIATIONS(extern)
 }  // namespace nodtamp
