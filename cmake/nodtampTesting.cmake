@@ -3,6 +3,9 @@ include(GoogleTest)
 
 # The tests that run again under the sanitizers (tests/sanitizer_tests.txt) carry the extra label "sanitize".
 file(STRINGS ${PROJECT_SOURCE_DIR}/tests/sanitizer_tests.txt NODTAMP_SANITIZER_TESTS REGEX "^[a-z]")
+# One target that builds them all, so that `cmake --build --target nodtamp_sanitizer_tests -j N` compiles them in
+# parallel (several --target names are built one after another by the Makefile generator).
+add_custom_target(nodtamp_sanitizer_tests)
 
 # nodtamp_add_gtest(<target> <source> <label> [LINK targets...]): one GoogleTest executable of our own, registered
 # test by test with ctest under <label>. Used by tests/ (the core) and world/tests/ (the reference world).
@@ -17,6 +20,7 @@ function(nodtamp_add_gtest target source label)
   set(labels ${label})
   if(target IN_LIST NODTAMP_SANITIZER_TESTS)
     list(APPEND labels sanitize)
+    add_dependencies(nodtamp_sanitizer_tests ${target})
   endif()
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endfunction()
