@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "policy_test_support.hpp"
 #include "nodtamp/collision/cloud_noise.hpp"
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/policy/cloud_completion.hpp"
@@ -84,18 +85,9 @@ policy::Observation make_observation() {
   return o;
 }
 
-template <class F>
-std::string invalid_argument_message(F&& f) {
-  try {
-    f();
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InvalidArgument thrown";
-  return {};
-}
+using test::invalid_argument_message;
 
-bool has(const std::string& message, const std::string& part) { return message.find(part) != std::string::npos; }
+using test::has;
 
 /// Points of `cloud` at the height of its lowest point (to rounding).
 int points_at_lowest(const descriptor::Points& cloud) {

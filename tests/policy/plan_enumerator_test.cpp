@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "policy_test_support.hpp"
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/planning/skill_cost.hpp"
 #include "nodtamp/planning/task.hpp"
@@ -187,16 +188,7 @@ std::vector<int> skills_of(const CandidatePlan& plan, const std::string& object)
   return out;
 }
 
-template <class F>
-std::string invalid_argument_message(F&& f) {
-  try {
-    f();
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InvalidArgument thrown";
-  return {};
-}
+using test::invalid_argument_message;
 
 TEST(PlanEnumerator, AtMostMaxPlansPerOrderInNonDecreasingCostOverAtMostMaxOrders) {
   const Fixture f = two_objects();

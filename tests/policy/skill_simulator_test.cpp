@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "policy_test_support.hpp"
 #include "nodtamp/collision/scene.hpp"
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/planning/task.hpp"
@@ -178,18 +179,9 @@ std::string joined(const std::vector<std::string>& log) {
   return s;
 }
 
-template <class F>
-std::string invalid_argument_message(F&& f) {
-  try {
-    f();
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InvalidArgument thrown";
-  return {};
-}
+using test::invalid_argument_message;
 
-bool has(const std::string& message, const std::string& part) { return message.find(part) != std::string::npos; }
+using test::has;
 
 /// Checks the segments of a simulated pick of box_a: motion, skill, close gripper (skill ...), lift; the fingers
 /// close on the observed box; the lift raises the hand by lift_height.
