@@ -6,6 +6,15 @@ file(STRINGS ${PROJECT_SOURCE_DIR}/tests/sanitizer_tests.txt NODTAMP_SANITIZER_T
 # One target that builds them all, so that `cmake --build --target nodtamp_sanitizer_tests -j N` compiles them in
 # parallel (several --target names are built one after another by the Makefile generator).
 add_custom_target(nodtamp_sanitizer_tests)
+# A name in the list that no test target carries would drop out of the sanitizer pass unnoticed: fail instead.
+function(nodtamp_check_sanitizer_tests)
+  foreach(target IN LISTS NODTAMP_SANITIZER_TESTS)
+    if(NOT TARGET ${target})
+      message(FATAL_ERROR "tests/sanitizer_tests.txt names '${target}', which is not a test target")
+    endif()
+  endforeach()
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL nodtamp_check_sanitizer_tests)
 
 # nodtamp_add_gtest(<target> <source> <label> [LINK targets...]): one GoogleTest executable of our own, registered
 # test by test with ctest under <label>. Used by tests/ (the core) and world/tests/ (the reference world).
@@ -22,5 +31,11 @@ function(nodtamp_add_gtest target source label)
     list(APPEND labels sanitize)
     add_dependencies(nodtamp_sanitizer_tests ${target})
   endif()
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+  # The labels are set by a script that ctest reads after the discovered tests: gtest_discover_tests's PROPERTIES
+  # flattens a list value, so a second label would become a property name and be lost.
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 TEST_LIST ${target}_TESTS)
+  set(label_script ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
+  file(WRITE ${label_script}
+       "if(DEFINED ${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_script})
 endfunction()

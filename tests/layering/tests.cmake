@@ -5,5 +5,6 @@ if(NODTAMP_LAYERING_PYTHON)
   add_test(NAME layering.headers_alone_and_no_cycles
            COMMAND ${NODTAMP_LAYERING_PYTHON} ${CMAKE_CURRENT_LIST_DIR}/check_layering.py ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CXX_COMPILER} 2)
-  set_tests_properties(layering.headers_alone_and_no_cycles PROPERTIES LABELS layering TIMEOUT 900)
+  # The longest test of the suite: a high COST makes ctest start it first instead of last.
+  set_tests_properties(layering.headers_alone_and_no_cycles PROPERTIES LABELS layering TIMEOUT 900 COST 10000)
 endif()
