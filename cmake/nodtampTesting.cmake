@@ -6,11 +6,19 @@ file(STRINGS ${PROJECT_SOURCE_DIR}/tests/sanitizer_tests.txt NODTAMP_SANITIZER_T
 # One target that builds them all, so that `cmake --build --target nodtamp_sanitizer_tests -j N` compiles them in
 # parallel (several --target names are built one after another by the Makefile generator).
 add_custom_target(nodtamp_sanitizer_tests)
+# scripts/tsan builds the tests it names (NODTAMP_TSAN_TESTS, a list of target names) through one target as well.
+set(NODTAMP_TSAN_TESTS "" CACHE STRING "Test targets that target nodtamp_tsan_tests builds (scripts/tsan)")
+add_custom_target(nodtamp_tsan_tests)
 # A name in the list that no test target carries would drop out of the sanitizer pass unnoticed: fail instead.
 function(nodtamp_check_sanitizer_tests)
   foreach(target IN LISTS NODTAMP_SANITIZER_TESTS)
     if(NOT TARGET ${target})
       message(FATAL_ERROR "tests/sanitizer_tests.txt names '${target}', which is not a test target")
+    endif()
+  endforeach()
+  foreach(target IN LISTS NODTAMP_TSAN_TESTS)
+    if(NOT TARGET ${target})
+      message(FATAL_ERROR "NODTAMP_TSAN_TESTS names '${target}', which is not a test target")
     endif()
   endforeach()
 endfunction()
@@ -30,6 +38,9 @@ function(nodtamp_add_gtest target source label)
   if(target IN_LIST NODTAMP_SANITIZER_TESTS)
     list(APPEND labels sanitize)
     add_dependencies(nodtamp_sanitizer_tests ${target})
+  endif()
+  if(target IN_LIST NODTAMP_TSAN_TESTS)
+    add_dependencies(nodtamp_tsan_tests ${target})
   endif()
   # The labels are set by a script that ctest reads after the discovered tests: gtest_discover_tests's PROPERTIES
   # flattens a list value, so a second label would become a property name and be lost.
