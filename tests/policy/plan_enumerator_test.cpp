@@ -10,7 +10,6 @@
 #include <map>
 #include <numbers>
 #include <optional>
-#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -33,24 +32,6 @@ using policy::PlanEnumerationSettings;
 using policy::PlanEnumerator;
 using policy::PlanFailure;
 using Field = descriptor::AnalyticField;
-
-/// n points uniformly on the surface of the box [-h, h] (object frame: bottom face at z = 0 after the shift).
-descriptor::Points box_cloud(const Eigen::Vector3d& h, int n, std::uint64_t seed) {
-  Rng rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double areas[3] = {h.y() * h.z(), h.x() * h.z(), h.x() * h.y()};  // faces normal to x, y, z (each twice)
-  const double total = areas[0] + areas[1] + areas[2];
-  descriptor::Points p(3, n);
-  for (int i = 0; i < n; ++i) {
-    const double pick = 0.5 * (u(rng) + 1.0) * total;
-    const int axis = pick < areas[0] ? 0 : pick < areas[0] + areas[1] ? 1 : 2;
-    Eigen::Vector3d q(u(rng) * h.x(), u(rng) * h.y(), u(rng) * h.z());
-    q[axis] = (u(rng) < 0.0 ? -1.0 : 1.0) * h[axis];
-    q.z() += h.z();
-    p.col(i) = q;
-  }
-  return p;
-}
 
 se3::Pose translation(double x, double y, double z) {
   return se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, y, z));
@@ -107,7 +88,7 @@ std::vector<skills::Skill> make_library(const std::map<std::string, std::pair<in
   std::vector<skills::Skill> library;
   std::uint64_t seed = 11;
   for (const auto& [category, n] : counts) {
-    const descriptor::Points cloud = box_cloud(Eigen::Vector3d(0.02, 0.035, 0.04), 300, ++seed);
+    const descriptor::Points cloud = test::box_cloud(Eigen::Vector3d(0.02, 0.035, 0.04), 300, ++seed);
     for (int g = 0; g < n.first; ++g)
       library.push_back(grasp_skill(category + "_grasp_" + std::to_string(g), category, cloud,
                                     top_grasp(0.07 - 0.01 * g, 0.5 * g, 0.004 * g)));

@@ -9,7 +9,6 @@
 #include <limits>
 #include <numbers>
 #include <optional>
-#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -49,21 +48,7 @@ se3::Pose yawed(double yaw, const Eigen::Vector3d& at) {
 
 /// n points uniformly on the surface of the box (object frame: bottom face centred at the origin).
 descriptor::Points box_cloud(int n, std::uint64_t seed) {
-  Rng rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const Eigen::Vector3d h(kHalfX, kHalfY, kHalfZ);
-  const double areas[3] = {h.y() * h.z(), h.x() * h.z(), h.x() * h.y()};
-  const double total = areas[0] + areas[1] + areas[2];
-  descriptor::Points p(3, n);
-  for (int i = 0; i < n; ++i) {
-    const double pick = 0.5 * (u(rng) + 1.0) * total;
-    const int axis = pick < areas[0] ? 0 : pick < areas[0] + areas[1] ? 1 : 2;
-    Eigen::Vector3d q(u(rng) * h.x(), u(rng) * h.y(), u(rng) * h.z());
-    q[axis] = (u(rng) < 0.0 ? -1.0 : 1.0) * h[axis];
-    q.z() += h.z();
-    p.col(i) = q;
-  }
-  return p;
+  return test::box_cloud(Eigen::Vector3d(kHalfX, kHalfY, kHalfZ), n, seed);
 }
 
 /// The top grasp of the box in its frame: tool z down, tool y (the closing direction) along the box's y.

@@ -3,14 +3,12 @@
 //
 //   table_clear [--seed S] [--out DIR]      writes DIR/table_clear.svg and DIR/table_clear.html
 #include <cstdio>
-#include <filesystem>
 #include <cstring>
-#include <fstream>
 #include <string>
 
 #include "nodtamp/descriptor/analytic_field.hpp"
-#include "nodtamp/viz/plan_html.hpp"
 #include "nodtamp/world/run_policy.hpp"
+#include "trial_report.hpp"
 
 int main(int argc, char** argv) {
   using namespace nodtamp;
@@ -40,26 +38,7 @@ int main(int argc, char** argv) {
                   task.goals[g].relation.c_str(), task.goals[g].target.c_str());
     std::printf("\n");
     const auto trial = world::run_trial(task, field, library, settings);
-    std::printf("Planned in %.0f ms (skill search %.1f ms, adaptation %.1f ms, motion planning %.1f ms)\n", trial.plan_ms,
-                1e3 * trial.plan.timings.search_s, 1e3 * trial.plan.timings.adapt_s, 1e3 * trial.plan.timings.motion_s);
-    if (trial.plan.success) {
-      std::printf("Chosen skills (feature cost %.4f):", trial.plan.skill_cost);
-      for (const auto& s : trial.plan.chosen_skills) std::printf(" %s", s.c_str());
-      std::printf("\nPlan: %zu segments\n", trial.plan.segments.size());
-      for (const auto& seg : trial.plan.segments)
-        std::printf("  %-14s %-28s %zu waypoints\n", policy::segment_kind_name(static_cast<int>(seg.kind)),
-                    seg.skill.c_str(), seg.path.size());
-    } else {
-      std::printf("No plan: %s\n", trial.plan.failure.c_str());
-    }
-    std::printf("Execution (every step checked against the true meshes):\n");
-    for (const auto& e : trial.trace) std::printf("  step %5d: %s\n", e.step, e.what.c_str());
-    std::printf("Outcome: %s (%s)\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str());
-    const viz::PlanPicture picture = world::picture_of(task, trial, "Ours");
-    std::filesystem::create_directories(out_dir);  // --out may name a folder not made yet
-    viz::save_page(out_dir + "/table_clear.svg", viz::render_svg(picture));
-    viz::save_page(out_dir + "/table_clear.html", viz::render_html(picture));
-    std::printf("Pictures: %s/table_clear.svg, %s/table_clear.html\n", out_dir.c_str(), out_dir.c_str());
+    examples::report_trial(task, trial, out_dir, "table_clear");
     return 0;  // a failed trial is a result, not an error of the example
   } catch (const std::exception& e) {
     std::fprintf(stderr, "table_clear: %s\n", e.what());

@@ -109,6 +109,13 @@ TEST(GraspClosure, SearchGridStartsAtZeroAndStaysInItsBox) {
   EXPECT_THROW(policy::closure_search_offsets(s), InvalidArgument);  // 50,000 steps per axis
 }
 
+/// The mug's cloud as the policy observes it in `task` (the harness's cameras, observation seed `seed`).
+descriptor::Points observed_mug(const world::Task& task, std::uint64_t seed) {
+  world::ObservationSettings observation;
+  observation.seed = seed;
+  return world::policy_observation(task.scene.world, world::observe(task.scene.world, observation)).clouds.at("mug");
+}
+
 /// The harness's library and its handle grasp: skill index k, its contact step c, the closure search as the policy
 /// runs it.
 struct HandleGraspSetup {
@@ -136,10 +143,7 @@ TEST(GraspClosure, HandleGraspsSearchedForClosureLandOnTheHandle) {
   int near_plain = 0, near_checked = 0, passed = 0, closes_when_passed = 0;
   for (int seed = 1000; seed < 1016; ++seed) {
     const auto task = world::make_task(world::TaskKind::kMugInsertion, static_cast<std::uint64_t>(seed));
-    world::ObservationSettings observation;
-    observation.seed = static_cast<std::uint64_t>(seed);
-    const auto po = world::policy_observation(task.scene.world, world::observe(task.scene.world, observation));
-    const descriptor::Points& cloud = po.clouds.at("mug");
+    const descriptor::Points cloud = observed_mug(task, static_cast<std::uint64_t>(seed));
     const auto shape = field.encode(cloud);
     const auto& mug = task.scene.world.body("mug");
     const se3::Pose truth = mug.world_T_body * world::handle_grasp_mug_T_tool(*mug.mug);
@@ -193,13 +197,11 @@ TEST(ContactStarts, HandleGraspsLandOnTheHandle) {
   const int seeds = 40;
   for (int seed = 1000; seed < 1000 + seeds; ++seed) {
     const auto task = world::make_task(world::TaskKind::kMugInsertion, static_cast<std::uint64_t>(seed));
-    world::ObservationSettings observation;
-    observation.seed = static_cast<std::uint64_t>(seed);
-    const auto po = world::policy_observation(task.scene.world, world::observe(task.scene.world, observation));
-    const descriptor::Points& cloud = po.clouds.at("mug");
+    const descriptor::Points cloud = observed_mug(task, static_cast<std::uint64_t>(seed));
     const auto shape = field.encode(cloud);
     policy::AdaptSettings random_only;
-    random_only.seed = static_cast<std::uint64_t>(seed) * 131 + k;  // as the policy seeds it (trial seed = task seed)
+    // As the policy seeds the adaptation of skill k (trial seed = task seed).
+    random_only.seed = derive_seed(static_cast<std::uint64_t>(seed), seed_streams::kSkillAdaptation, k);
     random_only.anchor_check = [&](const se3::Pose& T) { return policy::centred_grasp(cloud, T, closure); };
     random_only.anchor_search_offsets = offsets;
     policy::AdaptSettings aimed = random_only;
