@@ -71,14 +71,16 @@ foreach(component IN ITEMS nlopt fcl urdf)
   install(EXPORT nodtamp_${component}Targets NAMESPACE nodtamp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp)
 endforeach()
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(NODTAMP_INSTALL_DATA_DIR ${CMAKE_INSTALL_DATADIR}/nodtamp)
 configure_package_config_file(cmake/nodtampConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/nodtampConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp
+  PATH_VARS NODTAMP_INSTALL_DATA_DIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/nodtampConfigVersion.cmake
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/nodtampConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/nodtampConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp)
-install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/nodtamp OPTIONAL)
+install(DIRECTORY data/ DESTINATION ${NODTAMP_INSTALL_DATA_DIR})
 
 set(NODTAMP_SOURCE_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
 set(NODTAMP_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/tests/data)

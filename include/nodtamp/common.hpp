@@ -55,10 +55,17 @@ class InvalidArgument : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-/// Thrown when a file cannot be read or is malformed; the message names the file and the problem.
+/// Thrown when a file cannot be read or is malformed; the message names the file and the problem and, like
+/// InvalidArgument's, starts with "nodtamp: ".
 class FileError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit FileError(const std::string& what) : std::runtime_error(prefixed(what)) {}
+  explicit FileError(const char* what) : FileError(std::string(what)) {}
+
+ private:
+  static std::string prefixed(const std::string& what) {
+    return what.rfind("nodtamp: ", 0) == 0 ? what : "nodtamp: " + what;
+  }
 };
 
 namespace detail {

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <random>
@@ -45,21 +46,24 @@ Eigen::Matrix3Xd block_cloud(const Eigen::Vector3d& lo, const Eigen::Vector3d& h
   return p;
 }
 
-// Naive reference: every robot sphere against every obstacle, every non-excluded sphere pair.
+// Naive reference: every robot sphere (grown by `clearance` against obstacles) against every obstacle, every
+// non-excluded sphere pair.
 bool reference_valid(const PandaArm& arm, const Q& q, const std::vector<collision::Sphere>& spheres,
-                     const std::vector<collision::Box>& boxes, const Eigen::Matrix3Xd& cloud, double cloud_r) {
+                     const std::vector<collision::Box>& boxes, const Eigen::Matrix3Xd& cloud, double cloud_r,
+                     double clearance) {
   std::array<se3::Pose, PandaArm::kNumLinks> T;
   arm.link_poses(q, T);
   const auto rs = arm.collision_spheres();
   std::vector<Eigen::Vector3d> c(rs.size());
   for (std::size_t i = 0; i < rs.size(); ++i) c[i] = T[rs[i].link] * rs[i].center;
   for (std::size_t i = 0; i < rs.size(); ++i) {
+    const double grown = rs[i].radius + clearance;
     for (const auto& s : spheres)
-      if ((c[i] - s.center).norm() <= rs[i].radius + s.radius) return false;
+      if ((c[i] - s.center).norm() <= grown + s.radius) return false;
     for (const auto& b : boxes)
-      if (collision::BoxQuery(b).intersects_sphere(c[i], rs[i].radius)) return false;
+      if (collision::BoxQuery(b).intersects_sphere(c[i], grown)) return false;
     for (Eigen::Index k = 0; k < cloud.cols(); ++k)
-      if ((c[i] - cloud.col(k)).norm() <= rs[i].radius + cloud_r) return false;
+      if ((c[i] - cloud.col(k)).norm() <= grown + cloud_r) return false;
     for (std::size_t j = i + 1; j < rs.size(); ++j)
       if (!arm.self_collision_excluded(rs[i].link, rs[j].link) && (c[i] - c[j]).norm() <= rs[i].radius + rs[j].radius)
         return false;
@@ -115,20 +119,23 @@ TEST(Scene, AgreesWithNaiveReferenceOnRandomConfigurations) {
   se3::Pose table_pose = se3::Pose::Identity();
   table_pose.translation() = Eigen::Vector3d(0.0, 0.0, -0.1);
   std::vector<collision::Box> boxes = {{table_pose, Eigen::Vector3d(1.0, 1.0, 0.02)}};
-  Scene<PandaArm> scene{PandaArm{}};
-  scene.add_cloud("blocks", cloud, 0.01);
-  scene.add_sphere("ball", spheres[0].center, spheres[0].radius);
-  scene.add_box("table", boxes[0]);
-  Rng qrng(9);
-  int valid = 0;
-  for (int k = 0; k < 3000; ++k) {
-    const Q q = scene.robot().random_configuration(qrng);
-    const bool expected = reference_valid(scene.robot(), q, spheres, boxes, cloud, 0.01);
-    ASSERT_EQ(scene.valid(q), expected) << "configuration " << q.transpose();
-    valid += expected;
+  for (const double clearance : {0.0, collision::SceneSettings{}.clearance, 0.02}) {
+    Scene<PandaArm> scene{PandaArm{}};
+    scene.set_clearance(clearance);
+    scene.add_cloud("blocks", cloud, 0.01);
+    scene.add_sphere("ball", spheres[0].center, spheres[0].radius);
+    scene.add_box("table", boxes[0]);
+    Rng qrng(9);
+    int valid = 0;
+    for (int k = 0; k < 3000; ++k) {
+      const Q q = scene.robot().random_configuration(qrng);
+      const bool expected = reference_valid(scene.robot(), q, spheres, boxes, cloud, 0.01, clearance);
+      ASSERT_EQ(scene.valid(q), expected) << "clearance " << clearance << ", configuration " << q.transpose();
+      valid += expected;
+    }
+    EXPECT_GT(valid, 100) << "clearance " << clearance;
+    EXPECT_LT(valid, 2900) << "clearance " << clearance;
   }
-  EXPECT_GT(valid, 100);
-  EXPECT_LT(valid, 2900);
 }
 
 TEST(Scene, ReportsWhatCollides) {
@@ -369,6 +376,7 @@ TEST(FclChecker, AgreesWithSceneWithoutSelfCollision) {
   const Eigen::Matrix3Xd cloud = block_cloud({0.3, -0.3, 0.0}, {0.6, 0.3, 0.5}, 500, rng);
   collision::SceneSettings settings;
   settings.self_collision = false;
+  settings.clearance = 0.0;  // FCL answers for the exact spheres
   Scene<PandaArm> scene(PandaArm{}, settings);
   collision::FclChecker<PandaArm> fcl_checker{PandaArm{}};
   scene.add_cloud("blocks", cloud, 0.01);
@@ -386,4 +394,86 @@ TEST(FclChecker, AgreesWithSceneWithoutSelfCollision) {
   }
   // FCL's sphere-sphere test has its own tolerance; exact ties are measure-zero with random configurations.
   EXPECT_EQ(disagreements, 0);
+}
+
+// ---- strong exception guarantee: a failing call leaves the scene as it was ------------------------------------
+
+namespace {
+
+/// Everything a caller can observe of a scene: obstacles, held objects, allowances and the answers at probe
+/// configurations (validity and the first contact's description).
+std::string observe(const Scene<PandaArm>& scene, const std::vector<Q>& probes) {
+  std::string out;
+  for (const auto& name : scene.obstacle_names()) {
+    out += "obstacle " + name;
+    if (const auto* cloud = scene.cloud(name)) out += " cloud " + std::to_string(cloud->points().cols());
+    for (int l = 0; l < scene.robot().num_links(); ++l)
+      out += scene.contact_allowed(name, l) ? " allow" + std::to_string(l) : "";
+    out += "\n";
+  }
+  for (const char* held : {"cup", "blocks"})
+    out += std::string("held ") + held + " " + std::to_string(scene.holds(held)) + " " +
+           std::to_string(scene.attached_sphere_count(held)) + "\n";
+  out += "clearance " + std::to_string(scene.settings().clearance) + "\n";
+  for (const Q& q : probes) {
+    const auto contact = scene.first_contact(q);
+    out += contact ? contact->describe() + "\n" : "valid\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Scene, AFailingCallLeavesTheSceneAsItWas) {
+  std::mt19937_64 rng(21);
+  Scene<PandaArm> scene{PandaArm{}};
+  scene.add_cloud("blocks", block_cloud({0.3, -0.3, 0.0}, {0.6, 0.3, 0.5}, 800, rng), 0.01);
+  scene.add_box("table", se3::Pose::Identity(), Eigen::Vector3d(0.4, 0.4, 0.01));
+  scene.add_sphere("ball", Eigen::Vector3d(-0.4, 0.3, 0.6), 0.15);
+  scene.allow_contact("table", 0);
+  Eigen::Matrix3Xd cup(3, 50);
+  for (int i = 0; i < 50; ++i) cup.col(i) = Eigen::Vector3d(0.03 * std::cos(0.4 * i), 0.03 * std::sin(0.4 * i), 0.002 * i);
+  scene.attach("cup", cup, 0.004, PandaArm::kHand, PandaArm::hand_T_tool());
+  Rng qrng(4);
+  std::vector<Q> probes{PandaArm::ready()};
+  for (int k = 0; k < 200; ++k) probes.push_back(scene.robot().random_configuration(qrng));
+  const std::string before = observe(scene, probes);
+
+  Q nan_q = PandaArm::ready();
+  nan_q[3] = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Matrix3Xd bad_points = cup;
+  bad_points(1, 7) = std::numeric_limits<double>::infinity();
+  struct Call {
+    const char* what;
+    std::function<void(Scene<PandaArm>&)> call;
+  };
+  const std::vector<Call> calls = {
+      {"attach_cloud with a NaN configuration", [&](auto& s) { s.attach_cloud("blocks", nan_q, PandaArm::kHand); }},
+      {"attach_cloud to link 99", [&](auto& s) { s.attach_cloud("blocks", PandaArm::ready(), 99); }},
+      {"attach_cloud allowing link 99", [&](auto& s) { s.attach_cloud("blocks", PandaArm::ready(), PandaArm::kHand, {99}); }},
+      {"attach_cloud of no cloud", [&](auto& s) { s.attach_cloud("nothing", PandaArm::ready(), PandaArm::kHand); }},
+      {"attach with an infinite point", [&](auto& s) { s.attach("cup", bad_points, 0.004, PandaArm::kHand, se3::Pose::Identity()); }},
+      {"attach with radius 0", [&](auto& s) { s.attach("cup", cup, 0.0, PandaArm::kHand, se3::Pose::Identity()); }},
+      {"attach to link -1", [&](auto& s) { s.attach("cup", cup, 0.004, -1, se3::Pose::Identity()); }},
+      {"detach_to_world with a NaN configuration", [&](auto& s) { s.detach_to_world("cup", nan_q); }},
+      {"detach_to_world of nothing held", [&](auto& s) { s.detach_to_world("nothing", PandaArm::ready()); }},
+      {"add_cloud replacing with an infinite point", [&](auto& s) { s.add_cloud("blocks", bad_points, 0.01); }},
+      {"add_cloud replacing with radius -1", [&](auto& s) { s.add_cloud("blocks", cup, -1.0); }},
+      {"add_cloud of a null cloud", [&](auto& s) { s.add_cloud("blocks", std::shared_ptr<const SphereCloud>()); }},
+      {"add_box replacing with negative extents", [&](auto& s) { s.add_box("table", se3::Pose::Identity(), Eigen::Vector3d(-1, 1, 1)); }},
+      {"add_sphere replacing with radius NaN", [&](auto& s) { s.add_sphere("ball", Eigen::Vector3d::Zero(), std::nan("")); }},
+      {"allow_contact for link 99", [&](auto& s) { s.allow_contact("table", 99); }},
+      {"set_link_overlap of -1", [&](auto& s) { s.set_link_overlap("blocks", 3, -1.0); }},
+      {"set_held_overlap of NaN", [&](auto& s) { s.set_held_overlap("cup", "blocks", std::nan("")); }},
+      {"set_clearance of -1", [&](auto& s) { s.set_clearance(-1.0); }},
+      {"link_pose of link 99", [&](auto& s) { (void)s.link_pose(PandaArm::ready(), 99); }},
+  };
+  for (const auto& c : calls) {
+    EXPECT_THROW(c.call(scene), InvalidArgument) << c.what;
+    EXPECT_EQ(observe(scene, probes), before) << c.what << " changed the scene";
+  }
+  // And the observation sees real changes (the check can fail): a successful attach_cloud changes it.
+  Scene<PandaArm> changed = scene;
+  changed.attach_cloud("blocks", PandaArm::ready(), PandaArm::kHand);
+  EXPECT_NE(observe(changed, probes), before);
 }

@@ -72,13 +72,21 @@ Q tabletop_goal() {
   return q;
 }
 
+/// The dense re-check of a scene's path: between two checked states a sphere moves up to max_sphere_step, so the
+/// path keeps the clearance less what a chord of that length loses (well under half of it): re-checked with half.
 template <class Checker, class Configuration>
 void expect_valid_path(const Checker& checker, const motion::Path<Configuration>& path, const Configuration& start,
                        const Configuration& goal, double dense_resolution = kDenseResolution) {
   ASSERT_GE(path.size(), 2u);
   EXPECT_LT((path.front() - start).norm(), 1e-12);
   EXPECT_LT((path.back() - goal).norm(), 1e-12);
-  EXPECT_TRUE(motion::path_valid(checker, path, dense_resolution)) << "path fails the dense re-check";
+  if constexpr (requires(Checker& c) { c.set_clearance(0.0); }) {
+    Checker recheck = checker;
+    recheck.set_clearance(0.5 * checker.settings().clearance);
+    EXPECT_TRUE(motion::path_valid(recheck, path, dense_resolution)) << "path fails the dense re-check";
+  } else {
+    EXPECT_TRUE(motion::path_valid(checker, path, dense_resolution)) << "path fails the dense re-check";
+  }
 }
 
 }  // namespace
@@ -296,6 +304,7 @@ TEST(MotionPlanner, GraspAttachPlanRelease) {
   }
   const std::vector<int> hand = {PandaArm::kHand, PandaArm::kLeftFinger, PandaArm::kRightFinger};
   scene.set_finger_opening(0.05);
+  scene.set_clearance(0.0);  // the cup starts 2 mm above the table it was lifted from: exact geometry here
   scene.attach("cup", held, 0.004, PandaArm::kHand, PandaArm::hand_T_tool(), hand);
   ASSERT_TRUE(scene.holds("cup"));
   ASSERT_TRUE(scene.valid(start)) << scene.first_contact(start)->describe();

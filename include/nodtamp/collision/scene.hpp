@@ -45,7 +45,21 @@ struct SceneSettings {
   /// several centimetres per step at full reach, enough for a 1.2 cm finger sphere to jump over a thin object.
   /// 0 turns the bound off (the motion is then sampled at the joint-space resolution only, like OMPL and VAMP).
   double max_sphere_step = 0.01;
+  /// Robot spheres and held objects' cover spheres are tested against obstacles with their radius grown by this
+  /// much (m), so that accepted configurations, and motions checked at max_sphere_step, keep this clearance from
+  /// every obstacle they may not touch; paths planned over the scene keep it too. Self-collision, allowed contacts
+  /// and the overlaps of set_link_overlap / set_held_overlap are measured from the grown radius. 0: exact geometry.
+  double clearance = 0.003;
 };
+
+/// Throws InvalidArgument naming the first SceneSettings field that is out of range.
+inline void validate(const SceneSettings& s) {
+  if (!(s.attached_voxel_size > 0.0) || !std::isfinite(s.attached_voxel_size))
+    detail::fail("SceneSettings.attached_voxel_size must be positive and finite");
+  if (!(s.max_sphere_step >= 0.0) || !std::isfinite(s.max_sphere_step))
+    detail::fail("SceneSettings.max_sphere_step must be >= 0 and finite");
+  if (!(s.clearance >= 0.0) || !std::isfinite(s.clearance)) detail::fail("SceneSettings.clearance must be >= 0 and finite");
+}
 
 /// Why a configuration is invalid: which robot link (or attached object) met what.
 struct Contact {
@@ -79,8 +93,16 @@ class Scene {
   using Robot = R;
 
   explicit Scene(R robot, SceneSettings settings = {}) : robot_(std::move(robot)), settings_(settings) {
-    if (!(settings_.attached_voxel_size > 0.0)) detail::fail("SceneSettings.attached_voxel_size must be positive");
+    validate(settings_);
     refresh_robot();
+  }
+  const SceneSettings& settings() const { return settings_; }
+  /// Sets SceneSettings::clearance (m, >= 0 and finite; throws InvalidArgument otherwise, changing nothing).
+  void set_clearance(double clearance) {
+    SceneSettings next = settings_;
+    next.clearance = clearance;
+    validate(next);
+    settings_ = next;
   }
 
   // ---- the robot -------------------------------------------------------------------------------------------
@@ -88,16 +110,21 @@ class Scene {
   /// Mutable access (base pose, finger opening...). Call refresh_robot() if collision_spheres() or the
   /// self-collision exclusions change; poses may change freely.
   R& robot() { return robot_; }
+  /// Throws InvalidArgument (and changes nothing) for a sphere on no link or with a bad radius or centre.
   void refresh_robot() {
-    num_links_ = robot_.num_links();
+    const int num_links = robot_.num_links();
     const auto spheres = robot_.collision_spheres();
-    link_begin_.assign(num_links_ + 1, 0);
-    for (const auto& s : spheres) {
-      if (s.link < 0 || s.link >= num_links_) detail::fail("robot collision sphere on link " + std::to_string(s.link) +
-                                                           " outside [0, num_links)");
-      if (!(s.radius > 0.0) || !s.center.allFinite()) detail::fail("robot collision sphere with bad radius or centre");
-      ++link_begin_[s.link + 1];
+    for (std::size_t i = 0; i < spheres.size(); ++i) {
+      const auto& s = spheres[i];
+      if (s.link < 0 || s.link >= num_links)
+        detail::fail("robot collision sphere " + std::to_string(i) + " is on link " + std::to_string(s.link) +
+                     ", outside [0, " + std::to_string(num_links) + ")");
+      if (!(s.radius > 0.0) || !std::isfinite(s.radius) || !s.center.allFinite())
+        detail::fail("robot collision sphere " + std::to_string(i) + " has a radius that is not positive and finite or a centre that is not finite");
     }
+    num_links_ = num_links;
+    link_begin_.assign(num_links_ + 1, 0);
+    for (const auto& s : spheres) ++link_begin_[s.link + 1];
     for (int l = 0; l < num_links_; ++l) link_begin_[l + 1] += link_begin_[l];
     // Spheres sorted by link (stable), remembering their index in collision_spheres() for reports.
     local_center_.assign(spheres.size(), Eigen::Vector3d::Zero());
@@ -247,48 +274,37 @@ class Scene {
   /// the same name.
   void attach(const std::string& name, const Eigen::Matrix3Xd& object_points, double radius, int link,
               const se3::Pose& link_T_object, const std::vector<int>& allowed_links = {}) {
-    require_link(link, "attach link");
-    se3::require_pose(link_T_object, "attach link_T_object");
-    if (!std::isfinite(radius) || !(radius > 0.0)) detail::fail("held object '" + name + "': radius must be positive");
-    for (Eigen::Index i = 0; i < object_points.cols(); ++i)
-      if (!object_points.col(i).allFinite())
-        detail::fail("held object '" + name + "': point " + std::to_string(i) + " contains NaN or infinite values");
-    for (int l : allowed_links) require_link(l, "attach allowed link");
+    Attachment a = make_attachment(name, object_points, radius, link, link_T_object, allowed_links);
     detach(name);
-    Attachment a;
-    a.name = name;
-    a.link = link;
-    a.link_T_object = link_T_object;
-    a.object_points = object_points;
-    a.radius = radius;
-    a.allowed.assign(num_links_, 0);
-    a.allowed[link] = 1;
-    for (int l : allowed_links) a.allowed[l] = 1;
-    cover_with_spheres(a);
     attached_.push_back(std::move(a));
   }
   /// The grasp step: removes the obstacle cloud `name` from the world and attaches it to `link`, where the robot
   /// is at configuration q (the cloud keeps its points and radius; the object frame is the link frame).
+  /// Throws InvalidArgument, leaving the scene as it was, for an unknown cloud or link or a bad configuration.
   void attach_cloud(const std::string& name, const Configuration& q, int link, const std::vector<int>& allowed_links = {}) {
     const auto* e = find_named(clouds_, name);
     if (!e) detail::fail("attach_cloud: no obstacle cloud named '" + name + "'");
     require_link(link, "attach_cloud link");
+    require_configuration(q, "attach_cloud configuration");
     const se3::Pose link_T_world = se3::inverse(link_pose(q, link));
-    const Eigen::Matrix3Xd link_points = link_T_world * e->cloud->points();
-    const double radius = e->cloud->radius();
-    remove(name);
-    attach(name, link_points, radius, link, se3::Pose::Identity(), allowed_links);
+    Attachment a = make_attachment(name, link_T_world * e->cloud->points(), e->cloud->radius(), link,
+                                   se3::Pose::Identity(), allowed_links);
+    remove(name);  // nothing below throws (but for memory)
+    detach(name);
+    attached_.push_back(std::move(a));
   }
   /// Drops a held object (it leaves the scene); false when nothing of that name was held.
   bool detach(const std::string& name) { return erase_named(attached_, name); }
   /// The release step: detaches `name` and adds it back as an obstacle cloud where it is at configuration q.
+  /// Throws InvalidArgument, leaving the scene as it was, when nothing of that name is held or q is bad.
   void detach_to_world(const std::string& name, const Configuration& q) {
     const auto it = std::find_if(attached_.begin(), attached_.end(), [&](const auto& a) { return a.name == name; });
     if (it == attached_.end()) detail::fail("detach_to_world: nothing named '" + name + "' is held");
+    require_configuration(q, "detach_to_world configuration");
     const Eigen::Matrix3Xd world_points = (link_pose(q, it->link) * it->link_T_object) * it->object_points;
-    const double radius = it->radius;
+    auto cloud = std::make_shared<const SphereCloud>(world_points, it->radius, settings_.cloud, "point cloud '" + name + "'");
     attached_.erase(it);
-    add_cloud(name, world_points, radius);
+    add_cloud(name, std::move(cloud));
   }
   bool holds(const std::string& name) const { return find_named(attached_, name) != nullptr; }
   /// Number of spheres covering the held object (its per-check cost).
@@ -305,6 +321,8 @@ class Scene {
     return motion_valid(a, b, resolution, states);
   }
   bool motion_valid(const Configuration& a, const Configuration& b, double resolution, std::uint64_t& states) const {
+    require_size(a, "motion_valid start");
+    require_size(b, "motion_valid end");
     if (!(resolution > 0.0)) detail::fail("motion_valid resolution must be positive");
     return motion_valid_by_bisection(a, b, effective_resolution(a, b, resolution),
                                      [this](const Configuration& q) { return valid(q); }, states);
@@ -313,6 +331,8 @@ class Scene {
   /// The joint-space step used for the motion a -> b: the given resolution, made finer where needed so that
   /// sum_i |b_i - a_i| lever_i / n <= max_sphere_step (lever_i bounds how fast joint i moves any sphere, m/rad).
   double effective_resolution(const Configuration& a, const Configuration& b, double resolution) const {
+    require_size(a, "effective_resolution start");
+    require_size(b, "effective_resolution end");
     if (!(settings_.max_sphere_step > 0.0)) return resolution;
     const Configuration delta = b - a;
     const double sweep = delta.cwiseAbs().dot(lever_);
@@ -332,6 +352,8 @@ class Scene {
 
   /// world_T_link at q (forward kinematics of one link).
   se3::Pose link_pose(const Configuration& q, int link) const {
+    require_size(q, "link_pose configuration");
+    require_link(link, "link_pose link");
     auto& ws = workspace();
     ws.link_poses.resize(num_links_);
     robot_.link_poses(q, ws.link_poses);
@@ -378,6 +400,29 @@ class Scene {
     /// Per obstacle, for the held object being checked: the overlap allowed (m), or < 0 where contact is allowed.
     std::vector<double> sphere_overlap, box_overlap, cloud_overlap;
   };
+  /// A held object, validated (throws InvalidArgument naming what is wrong) and covered, not yet in the scene.
+  Attachment make_attachment(const std::string& name, const Eigen::Matrix3Xd& object_points, double radius, int link,
+                             const se3::Pose& link_T_object, const std::vector<int>& allowed_links) const {
+    require_link(link, "attach link");
+    se3::require_pose(link_T_object, "attach link_T_object");
+    if (!std::isfinite(radius) || !(radius > 0.0)) detail::fail("held object '" + name + "': radius must be positive");
+    for (Eigen::Index i = 0; i < object_points.cols(); ++i)
+      if (!object_points.col(i).allFinite())
+        detail::fail("held object '" + name + "': point " + std::to_string(i) + " contains NaN or infinite values");
+    for (int l : allowed_links) require_link(l, "attach allowed link");
+    Attachment a;
+    a.name = name;
+    a.link = link;
+    a.link_T_object = link_T_object;
+    a.object_points = object_points;
+    a.radius = radius;
+    a.allowed.assign(num_links_, 0);
+    a.allowed[link] = 1;
+    for (int l : allowed_links) a.allowed[l] = 1;
+    cover_with_spheres(a);
+    return a;
+  }
+
   static Workspace& workspace() {
     thread_local Workspace ws;
     return ws;
@@ -409,6 +454,16 @@ class Scene {
       for (int l : it->second)
         if (l < num_links_) mask[l] = 1;
     return mask;
+  }
+  void require_size(const Configuration& q, const char* what) const {
+    if (q.size() != robot_.dof())
+      detail::fail(std::string(what) + " has " + std::to_string(q.size()) + " joints, the robot has " +
+                   std::to_string(robot_.dof()));
+  }
+  /// The right size and finite (limits are not required: a held object may be released anywhere the arm is).
+  void require_configuration(const Configuration& q, const char* what) const {
+    require_size(q, what);
+    if (!q.allFinite()) detail::fail(std::string(what) + " contains NaN or infinite values");
   }
   void require_link(int link, const char* what) const {
     if (link < 0 || link >= num_links_)
@@ -580,8 +635,7 @@ class Scene {
   /// The whole check; returns true on the first contact found (written to *out when kReport).
   template <bool kReport>
   bool check(const Configuration& q, Contact* out) const {
-    if (q.size() != robot_.dof()) detail::fail("configuration has " + std::to_string(q.size()) + " joints, the robot " +
-                                               std::to_string(robot_.dof()));
+    require_size(q, "configuration");
     const Configuration lo = robot_.lower_limits(), hi = robot_.upper_limits();
     if (!q.allFinite() || (q.array() < lo.array()).any() || (q.array() > hi.array()).any()) {
       if constexpr (kReport) out->kind = Contact::Kind::kJointLimits;
@@ -603,6 +657,7 @@ class Scene {
       for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) ws.centers[i] = Rl * local_center_[i] + tl;
     };
     const bool any_obstacle = !spheres_.empty() || !boxes_.empty() || !clouds_.empty();
+    const double pad = settings_.clearance;  // grows every sphere tested against obstacles
 
     // Robot spheres against obstacles, distal links first (they meet obstacles most). Each link's bound picks
     // the obstacles worth testing (a few of the spheres, the boxes it touches, the clouds the grid cannot clear);
@@ -617,14 +672,14 @@ class Scene {
       for (auto it = links_with_spheres_.rbegin(); it != links_with_spheres_.rend(); ++it) {
         const int l = *it;
         const Eigen::Vector3d& bc = ws.bound_centers[l];
-        const double br = bound_radius_[l];
+        const double br = bound_radius_[l] + pad;
         if (!gather) {  // many obstacles: the plain path
           if (bound_clear(bc, br, l)) continue;
           ensure_centers(l);
           for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
             std::string* name = nullptr;
             if constexpr (kReport) name = &out->obstacle;
-            if (sphere_hits_obstacles<kReport>(ws.centers[i], radius_[i], l, name)) {
+            if (sphere_hits_obstacles<kReport>(ws.centers[i], radius_[i] + pad, l, name)) {
               if constexpr (kReport) {
                 out->kind = Contact::Kind::kObstacle;
                 out->link = l;
@@ -645,7 +700,7 @@ class Scene {
         ensure_centers(l);
         for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
           const Eigen::Vector3d& c = ws.centers[i];
-          const double r = radius_[i];
+          const double r = radius_[i] + pad;
           const std::string* hit = nullptr;
           for (int j = 0; j < ns && !hit; ++j) {
             const int k = sphere_candidates[j];
@@ -678,11 +733,11 @@ class Scene {
       for (std::size_t i = 0; i < a.cover_center.size(); ++i) ws.attached_centers[i] = Rl * a.cover_center[i] + tl;
       const int own_link = a.link;
       if (any_obstacle) held_overlaps(a.name, ws);
-      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius, ws)) {
+      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius + pad, ws)) {
         for (std::size_t i = 0; i < a.cover_center.size(); ++i) {
           std::string* name = nullptr;
           if constexpr (kReport) name = &out->obstacle;
-          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i], ws, name)) {
+          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i] + pad, ws, name)) {
             if constexpr (kReport) {
               out->kind = Contact::Kind::kAttachedObstacle;
               out->link = own_link;

@@ -3,7 +3,8 @@
 /// Planning to a tool pose, and the facade the policy layer uses.
 ///
 /// sample_goal_configurations: valid q with tool_pose(q) = world_T_tool (within the IK tolerances), by IK with
-/// random restarts whose accept predicate is checker.valid. plan_to_pose plans to all of them at once (the goal
+/// random restarts whose accept predicate is checker.valid, each angle taken at the turn nearest the start
+/// (robot::nearest_equivalent, for robots that say which joints are angles). plan_to_pose plans to all of them at once (the goal
 /// tree of RRT-Connect has one root per sample), so the planner picks whichever is easiest to reach.
 
 #include <cstdio>
@@ -62,9 +63,17 @@ GoalSamples<typename R::Configuration> sample_goal_configurations(const R& robot
       if (r.status == robot::IkStatus::kUnreachable) break;  // more restarts will not reach it either
       continue;
     }
+    Configuration goal = r.q;
+    if constexpr (robot::RobotWithRevoluteJoints<R>) {
+      // The same pose at the turn of each angle nearest the start: IK's restarts land on any turn within the limits.
+      if (start.size() == robot.dof()) {
+        const Configuration nearer = robot::nearest_equivalent(robot, r.q, start);
+        if (checker.valid(nearer)) goal = nearer;
+      }
+    }
     bool distinct = true;
-    for (const auto& g : out.goals) distinct = distinct && (g - r.q).norm() > settings.min_separation;
-    if (distinct) out.goals.push_back(r.q);
+    for (const auto& g : out.goals) distinct = distinct && (g - goal).norm() > settings.min_separation;
+    if (distinct) out.goals.push_back(goal);
   }
   return out;
 }

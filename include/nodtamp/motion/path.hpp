@@ -72,7 +72,9 @@ struct SimplifySettings {
 };
 
 /// Shortens a valid path in place: vertex shortcuts, then partial shortcuts between random points on the path.
-/// Every replacement segment is checked, so the path stays valid; each one is shorter by the triangle inequality.
+/// Every segment of the result is one that passed motion_valid itself (a piece of a checked segment is checked
+/// again: motion checks sample at fixed steps, so a piece's samples are not the whole's), so the path stays valid;
+/// each replacement is shorter by the triangle inequality.
 template <collision::ValidityChecker C>
 void shortcut_path(const C& checker, Path<typename C::Configuration>& path, double resolution,
                    const SimplifySettings& settings, Rng& rng, std::uint64_t& states) {
@@ -106,8 +108,11 @@ void shortcut_path(const C& checker, Path<typename C::Configuration>& path, doub
       return path[seg] + t * (path[seg + 1] - path[seg]);
     };
     const Configuration a = point_at(s1, i), b = point_at(s2, j);
-    if (!checked_motion(checker, a, b, resolution, states)) continue;
-    // path[0..i], a, b, path[j+1..]: a lies on segment i and b on segment j, both already checked valid.
+    // path[0..i], a, b, path[j+1..]: the three new segments are checked; motion_valid(x, y) checks y, not x.
+    // The shortcut first: it is the one that fails; the pieces lie on valid segments and rarely do.
+    if (!checked_motion(checker, a, b, resolution, states) || !checked_motion(checker, path[i], a, resolution, states) ||
+        !checked_motion(checker, b, path[j + 1], resolution, states))
+      continue;
     Path<Configuration> next(path.begin(), path.begin() + static_cast<std::ptrdiff_t>(i + 1));
     next.push_back(a);
     next.push_back(b);
@@ -117,7 +122,8 @@ void shortcut_path(const C& checker, Path<typename C::Configuration>& path, doub
 }
 
 /// Rounds the corners of a valid path in place: each interior waypoint q_i is replaced by the points a quarter of
-/// the way along its two segments, when the cut between them is valid (Chaikin's corner cutting).
+/// the way along its two segments, when the three segments that replace the corner are valid (Chaikin's corner
+/// cutting): from the previous kept point to the first, the cut, and from the second to q_{i+1}.
 template <collision::ValidityChecker C>
 void smooth_path(const C& checker, Path<typename C::Configuration>& path, double resolution,
                  const SimplifySettings& settings, std::uint64_t& states) {
@@ -130,7 +136,10 @@ void smooth_path(const C& checker, Path<typename C::Configuration>& path, double
     for (std::size_t i = 1; i + 1 < path.size(); ++i) {
       const Configuration a = path[i] + 0.25 * (path[i - 1] - path[i]);
       const Configuration b = path[i] + 0.25 * (path[i + 1] - path[i]);
-      if (checked_motion(checker, a, b, resolution, states)) {
+      // next.back() -> a, a -> b, b -> path[i+1]; if the cut is refused, next.back() -> path[i] is either an old
+      // segment or was checked as the previous cut's b -> path[i+1].
+      if (checked_motion(checker, a, b, resolution, states) && checked_motion(checker, next.back(), a, resolution, states) &&
+          checked_motion(checker, b, path[i + 1], resolution, states)) {
         next.push_back(a);
         next.push_back(b);
         changed = true;

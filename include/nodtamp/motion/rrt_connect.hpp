@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <span>
 #include <string>
 #include <vector>
@@ -44,7 +45,7 @@ inline const char* to_string(PlanStatus s) {
 }
 
 struct RrtConnectSettings {
-  double range = 0.0;                  ///< longest tree edge (joint-space L2); 0: 20% of the joint-limit diagonal
+  double range = 0.0;                  ///< longest tree edge (joint-space L2); 0: default_range(robot)
   double edge_resolution = 1.0 / 32.0; ///< motion checks sample every this much joint-space distance
   int max_iterations = 100000;         ///< tree-growing iterations (one extend + one connect each)
   double time_limit_s = 1.0;           ///< wall clock for the search (simplification is not counted)
@@ -130,10 +131,13 @@ std::string limits_violation(const R& robot, const typename R::Configuration& q)
 
 }  // namespace detail_rrt
 
-/// The default range: 20% of the diagonal of the joint-limit box (OMPL's choice).
+/// The default range: 20% of the diagonal of the joint-limit box (OMPL's choice), each joint's span counted up to
+/// 2 pi: a revolute joint with limits +-2 pi reaches no pose that a 2 pi span does not, and counting its 4 pi made
+/// the first step of a six-axis arm 6.2 rad.
 template <robot::Robot R>
 double default_range(const R& robot) {
-  return 0.2 * (robot.upper_limits() - robot.lower_limits()).norm();
+  const Eigen::VectorXd span = (robot.upper_limits() - robot.lower_limits()).template cast<double>();
+  return 0.2 * span.cwiseMin(2.0 * std::numbers::pi).norm();
 }
 
 /// Plans from start to any of the goals. Bad settings or wrongly sized configurations throw InvalidArgument; a start

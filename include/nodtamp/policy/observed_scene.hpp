@@ -54,10 +54,13 @@ struct ObservedSceneSettings {
   int noise_samples = 400;
   /// The planning scene. Held clouds are covered by one sphere per 5 mm voxel (the scene's default is 1 cm): each
   /// cover sphere adds up to half a voxel diagonal to the 5 mm point radius, and a mug passing a cabinet's opening
-  /// with 15 mm to spare collided in the model at 1 cm.
+  /// with 15 mm to spare collided in the model at 1 cm. No added clearance: the observed clouds carry their own
+  /// (cloud_radius over the point spacing, the noise overlaps of the skill simulator), and grasps and insertions
+  /// that pass with a few millimetres to spare are what the skills demonstrate.
   collision::SceneSettings scene = [] {
     collision::SceneSettings s;
     s.attached_voxel_size = 0.005;
+    s.clearance = 0.0;
     return s;
   }();
   /// The fingers of a grasp reach at most this far beyond the object's observed box (the finger sweep's 13.4 cm plus

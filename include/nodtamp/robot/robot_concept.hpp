@@ -6,7 +6,9 @@
 /// from several threads at once (the planners do so).
 
 #include <Eigen/Core>
+#include <cmath>
 #include <concepts>
+#include <numbers>
 #include <cstdint>
 #include <random>
 #include <span>
@@ -85,6 +87,42 @@ concept RobotWithHand = Robot<R> && requires(const R& robot) {
   // The links that may touch a held object (the fingers).
   { robot.finger_links() } -> std::convertible_to<std::vector<int>>;
 };
+
+/// Optional: which degrees of freedom are angles (revolute or continuous joints), where q_i and q_i + 2 pi k give the
+/// same pose. Robots whose limits span more than 2 pi (six-axis arms with +-2 pi, continuous joints) provide it so
+/// that goals found by IK are taken at the turn nearest the start (nearest_equivalent).
+template <class R>
+concept RobotWithRevoluteJoints = Robot<R> && requires(const R& robot) {
+  // One entry per degree of freedom: true for an angle.
+  { robot.revolute_joints() } -> std::convertible_to<std::vector<bool>>;
+};
+
+/// The configuration with the same pose as q nearest to `reference`: each angle (RobotWithRevoluteJoints) shifted by
+/// the multiple of 2 pi that brings it closest to reference_i while staying within the limits; q itself for other
+/// robots. tool_pose(nearest_equivalent(q, ref)) = tool_pose(q), and |result - ref| <= |q - ref|.
+template <Robot R>
+typename R::Configuration nearest_equivalent(const R& robot, const typename R::Configuration& q,
+                                             const typename R::Configuration& reference) {
+  if (q.size() != robot.dof() || reference.size() != robot.dof())
+    detail::fail("nearest_equivalent: configurations of " + std::to_string(q.size()) + " and " +
+                 std::to_string(reference.size()) + " joints, the robot has " + std::to_string(robot.dof()));
+  typename R::Configuration out = q;
+  if constexpr (RobotWithRevoluteJoints<R>) {
+    const std::vector<bool> revolute = robot.revolute_joints();
+    const auto lo = robot.lower_limits();
+    const auto hi = robot.upper_limits();
+    constexpr double kTurn = 2.0 * std::numbers::pi;
+    for (int i = 0; i < robot.dof() && i < static_cast<int>(revolute.size()); ++i) {
+      if (!revolute[static_cast<std::size_t>(i)] || !std::isfinite(q[i]) || !std::isfinite(reference[i])) continue;
+      const double shifted = q[i] + kTurn * std::round((reference[i] - q[i]) / kTurn);
+      // The nearest turn may lie outside the limits; then the next one toward q, if that is nearer than q.
+      for (const double candidate : {shifted, shifted + kTurn, shifted - kTurn})
+        if (candidate >= lo[i] && candidate <= hi[i] && std::abs(candidate - reference[i]) < std::abs(out[i] - reference[i]))
+          out[i] = candidate;
+    }
+  }
+  return out;
+}
 
 /// Throws InvalidArgument unless q has the robot's size, is finite and lies within its limits (+- tolerance).
 template <Robot R>

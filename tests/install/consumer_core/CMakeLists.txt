@@ -14,3 +14,7 @@ if(NOT core_links STREQUAL "Eigen3::Eigen")
 endif()
 add_executable(consumer_core main.cpp)
 target_link_libraries(consumer_core PRIVATE nodtamp::nodtamp)
+# The installed data is found through nodtamp_DATA_DIR.
+if(NOT EXISTS "${nodtamp_DATA_DIR}/robots/six_axis_arm.urdf" OR NOT EXISTS "${nodtamp_DATA_DIR}/robots/panda.urdf")
+  message(FATAL_ERROR "nodtamp_DATA_DIR '${nodtamp_DATA_DIR}' does not hold robots/six_axis_arm.urdf and robots/panda.urdf")
+endif()
