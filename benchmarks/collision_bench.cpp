@@ -11,7 +11,7 @@ using namespace nodtamp;
 using bench::Q;
 
 collision::SceneSettings joint_resolution_only() {
-  collision::SceneSettings s;
+  collision::SceneSettings s = bench::exact_geometry();
   s.max_sphere_step = 0.0;
   return s;
 }

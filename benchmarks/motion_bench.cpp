@@ -28,7 +28,7 @@ void run_plans(benchmark::State& state, const Scene& scene, const bench::Q& star
 }
 
 void BM_RrtConnect_Cage(benchmark::State& state) {
-  collision::SceneSettings settings;
+  collision::SceneSettings settings = bench::exact_geometry();
   settings.max_sphere_step = state.range(1) ? 0.01 : 0.0;
   run_plans(state, bench::cage_scene(settings), bench::cage_start(), bench::cage_goal());
 }
@@ -36,7 +36,7 @@ BENCHMARK(BM_RrtConnect_Cage)->ArgNames({"simplify", "sphere_step"})->Args({0, 0
     ->Unit(benchmark::kMillisecond);
 
 void BM_RrtConnect_Tabletop(benchmark::State& state) {
-  collision::SceneSettings settings;
+  collision::SceneSettings settings = bench::exact_geometry();
   settings.max_sphere_step = 0.0;
   run_plans(state, bench::tabletop_scene(bench::tabletop(static_cast<int>(state.range(1))), settings),
             bench::tabletop_start(), bench::tabletop_goal());

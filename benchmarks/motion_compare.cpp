@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
   const int scale = argc > 1 ? std::max(1, std::atoi(argv[1])) : 1;
   ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
   ompl::RNG::setSeed(1);
-  collision::SceneSettings joint_res;
+  collision::SceneSettings joint_res = bench::exact_geometry();
   joint_res.max_sphere_step = 0.0;
 
   // ---- per-configuration checks -------------------------------------------------------------------------

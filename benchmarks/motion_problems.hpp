@@ -29,13 +29,21 @@ inline Q cage_goal() {
   return q;
 }
 
+/// The scene settings of these problems: exact sphere geometry (no clearance), as FCL and OMPL check it, so that the
+/// rows compared against them and the figures measured before the clearance existed stay comparable.
+inline collision::SceneSettings exact_geometry() {
+  collision::SceneSettings s;
+  s.clearance = 0.0;
+  return s;
+}
+
 inline std::string numbered(const char* prefix, int i) {
   std::string s(prefix);
   s += std::to_string(i);
   return s;
 }
 
-inline collision::Scene<PandaArm> cage_scene(collision::SceneSettings settings = {}) {
+inline collision::Scene<PandaArm> cage_scene(collision::SceneSettings settings = exact_geometry()) {
   collision::Scene<PandaArm> scene(PandaArm{}, settings);
   for (std::size_t i = 0; i < cage_centers().size(); ++i)
     scene.add_sphere(numbered("cage", static_cast<int>(i)), cage_centers()[i], 0.2);
@@ -71,7 +79,7 @@ inline Tabletop tabletop(int total_points) {
   }
   return t;
 }
-inline collision::Scene<PandaArm> tabletop_scene(const Tabletop& t, collision::SceneSettings settings = {}) {
+inline collision::Scene<PandaArm> tabletop_scene(const Tabletop& t, collision::SceneSettings settings = exact_geometry()) {
   collision::Scene<PandaArm> scene(PandaArm{}, settings);
   scene.add_box("table", t.table);
   for (std::size_t o = 0; o < t.clouds.size(); ++o)

@@ -6,3 +6,5 @@ foreach(example_source IN LISTS NODTAMP_EXAMPLE_SOURCES)
   target_link_libraries(${example_name} PRIVATE nodtamp::nodtamp nodtamp_project_flags)
   target_compile_definitions(${example_name} PRIVATE NODTAMP_SOURCE_DATA_DIR="${NODTAMP_SOURCE_DATA_DIR}")
 endforeach()
+# The URDF example loads its arm through the urdf component (urdfdom).
+target_link_libraries(urdf_arm PRIVATE nodtamp::urdf)

@@ -25,6 +25,7 @@ COMPONENTS = {
     "nodtamp/robot/ik_nlopt.hpp": [],           # nlopt.hpp: /usr/include
     "nodtamp/collision/fcl_checker.hpp": [],    # fcl/fcl.h: /usr/include
     "nodtamp/robot/urdf_arm.hpp": [],           # urdf_parser/urdf_parser.h: /usr/include
+    "nodtamp/robot/detail/urdf_xml.hpp": [],    # the same
 }
 UMBRELLAS = {"nodtamp/nodtamp.hpp", "nodtamp/robot.hpp", "nodtamp/se3.hpp", "nodtamp/common.hpp"}
 

@@ -47,10 +47,8 @@ TEST(UserArmPlanning, EveryPathKeepsTheClearanceOverAHundredSeeds) {
   }
   std::printf("solved: rrt_connect %d/100, plan_to_pose %d/100; lowest clearance %.2f mm (margin %.2f mm)\n", solved,
               solved_to_pose, 1e3 * worst, 1e3 * margin);
-  // Measured 88 and 95 of 100 (docs/robots.md). Some starts lie in pockets near a +-2 pi limit that the table
-  // closes off (no path leaves them at 10 s either); plan_to_pose may pick another turn of the goal.
-  EXPECT_GE(solved, 80);
-  EXPECT_GE(solved_to_pose, 88);
+  EXPECT_GE(solved, 97);
+  EXPECT_GE(solved_to_pose, 95);
   // The obstacles are close enough to matter: some path passes within a centimetre of them.
   EXPECT_LT(worst, 0.01);
 }

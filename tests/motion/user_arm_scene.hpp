@@ -27,7 +27,7 @@ inline robot::UrdfArm placed_user_arm(const std::string& data_dir) {
   arm.load_srdf(dir + "six_axis_arm.srdf");
   se3::Pose world_T_base = se3::Pose::Identity();
   world_T_base.linear() = Eigen::AngleAxisd(0.5 * M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  world_T_base.translation() = Eigen::Vector3d(0.1, -0.2, 0.8);
+  world_T_base.translation() = Eigen::Vector3d(0.1, -0.2, 0.85);  // on a pedestal 7 cm above the table
   arm.set_base(world_T_base);
   return arm;
 }
@@ -64,15 +64,19 @@ inline std::pair<Eigen::VectorXd, Eigen::VectorXd> user_arm_problem(const collis
   Rng rng(seed * 7919 + 11);
   auto draw = [&] {
     for (int attempt = 0; attempt < 100000; ++attempt) {
-      const Eigen::VectorXd q = scene.robot().random_configuration(rng);
+      // Every angle that spans a whole turn taken in [-3 pi / 2, pi / 2): the shoulder's upright range (the arm above
+      // the table, about [-3.3, 0.2]) lies in one such turn. Two turns of it are parted by the table: with
+      // +-2 pi limits a start and a goal drawn from different turns have no path between them.
+      Eigen::VectorXd q = scene.robot().random_configuration(rng);
+      const Eigen::VectorXd span = scene.robot().upper_limits() - scene.robot().lower_limits();
+      for (Eigen::Index i = 0; i < q.size(); ++i)
+        if (span[i] >= 2.0 * M_PI) q[i] = -1.5 * M_PI + std::fmod(q[i] + 3.5 * M_PI, 2.0 * M_PI);
       if (scene.robot().tool_pose(q).translation().z() > 0.75 && scene.valid(q)) return q;
     }
     throw std::runtime_error("user_arm_problem: no valid configuration in 100000 draws");
   };
   for (int attempt = 0; attempt < 1000; ++attempt) {
-    // The goal at the turns nearest the start: with +-2 pi limits every pose has several configurations, and the
-    // table parts the shoulder's turns (no path joins two of them).
-    const Eigen::VectorXd a = draw(), b = robot::nearest_equivalent(scene.robot(), draw(), a);
+    const Eigen::VectorXd a = draw(), b = draw();
     if (!scene.motion_valid(a, b, 0.02)) return {a, b};
   }
   throw std::runtime_error("user_arm_problem: every straight line is free");

@@ -30,6 +30,7 @@ struct GoalSamplingSettings {
   double min_separation = 0.05; ///< joint-space distance below which two solutions count as one
   std::uint64_t seed = 0;
   bool first_from_start = true; ///< the first IK call starts from the planning start (finds the nearby solution)
+  bool nearest_turn = true;     ///< each angle of a goal at the turn nearest the start (robot::nearest_equivalent)
 };
 
 template <class Configuration>
@@ -66,7 +67,7 @@ GoalSamples<typename R::Configuration> sample_goal_configurations(const R& robot
     Configuration goal = r.q;
     if constexpr (robot::RobotWithRevoluteJoints<R>) {
       // The same pose at the turn of each angle nearest the start: IK's restarts land on any turn within the limits.
-      if (start.size() == robot.dof()) {
+      if (settings.nearest_turn && start.size() == robot.dof()) {
         const Configuration nearer = robot::nearest_equivalent(robot, r.q, start);
         if (checker.valid(nearer)) goal = nearer;
       }

@@ -5,8 +5,8 @@
 /// samples (found by measuring the samples, not by a bound), and each sample's clearance is computed by brute
 /// force over the points near each sphere (a plain hash grid, nothing of collision::Scene):
 ///   clearance(path) = min over samples, robot spheres s, points p of |c_s(q) - p| - r_s - point_radius.
-/// A path "keeps margin m" when clearance(path) >= m. Clearances above reach / 2 are reported as they were last
-/// searched (a sphere is searched again once it may have come within reach / 2), so the result is exact below it.
+/// A path "keeps margin m" when clearance(path) >= m. A sphere is searched again only once it may have come within
+/// `reach`, so the result is exact where it is below reach (larger values are reported as at least reach).
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -71,10 +71,10 @@ struct PathClearance {
 };
 
 /// The clearance of `path` from the points of `grid` (each a sphere of point_radius), sampled at sphere steps of
-/// at most max_sphere_step; exact where it is below reach / 2 (the margins of interest are far below it).
+/// at most max_sphere_step; exact where it is below reach (the margins of interest are far below it).
 template <robot::SphereRobot R>
 PathClearance path_clearance(const R& robot, std::span<const typename R::Configuration> path, const PointGrid& grid,
-                             double point_radius, double max_sphere_step = 0.001, double reach = 0.04) {
+                             double point_radius, double max_sphere_step = 0.001, double reach = 0.02) {
   if (!(max_sphere_step > 0.0)) detail::fail("path_clearance max_sphere_step must be positive");
   using Configuration = typename R::Configuration;
   const auto spheres = robot.collision_spheres();
@@ -86,20 +86,19 @@ PathClearance path_clearance(const R& robot, std::span<const typename R::Configu
   };
   PathClearance result;
   // Per sphere, a lower bound on its clearance: exact after a search, less the distance the sphere has moved since.
-  // Only spheres whose bound falls below `reach` are searched again (a far sphere after it moved reach / 2).
+  // Only spheres whose bound falls below `reach` are searched again (a far sphere after it moved at least reach).
   std::vector<double> bound(spheres.size(), -1.0);
   std::vector<Eigen::Vector3d> previous, current, searched_at(spheres.size());
   auto check = [&] {
     ++result.samples;
     for (std::size_t s = 0; s < spheres.size(); ++s) {
       const double moved = bound[s] < 0.0 ? 0.0 : (current[s] - searched_at[s]).norm();
-      if (bound[s] >= 0.0 && bound[s] - moved >= 0.5 * reach) continue;
+      if (bound[s] >= 0.0 && bound[s] - moved >= reach) continue;
       const double r = spheres[s].radius + point_radius;
-      const double d = grid.nearest_within(current[s], r + reach) - r;  // +inf when nothing within reach
+      const double d = grid.nearest_within(current[s], r + 2.0 * reach) - r;  // +inf when nothing within 2 reach
       result.clearance = std::min(result.clearance, d);
-      bound[s] = std::max(std::min(d, reach), 0.0);
+      bound[s] = d < 0.0 ? -1.0 : std::min(d, 2.0 * reach);  // inside: search again at the next sample
       searched_at[s] = current[s];
-      if (d < 0.0) bound[s] = -1.0;  // inside: search again at the next sample
     }
   };
   if (path.empty()) return result;

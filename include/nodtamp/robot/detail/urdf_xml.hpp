@@ -2,7 +2,9 @@
 /// @file urdf_xml.hpp
 /// The XML parser that urdfdom itself brings (TinyXML in urdfdom 3, TinyXML-2 in urdfdom 4, whichever
 /// <urdf_parser/urdf_parser.h> includes), read into a small tree of elements: what UrdfArm needs to check a URDF
-/// before urdfdom sees it and to read SRDF. Include it after urdf_parser.h; it adds no dependency of its own.
+/// before urdfdom sees it and to read SRDF. Part of the urdf component; it adds no dependency of its own.
+
+#include <urdf_parser/urdf_parser.h>  // includes the XML parser's header, which defines one of the guards below
 
 #include <string>
 #include <string_view>
@@ -10,7 +12,7 @@
 #include <vector>
 
 #if !defined(TINYXML2_INCLUDED) && !defined(TINYXML_INCLUDED)
-#error "include <urdf_parser/urdf_parser.h> (which brings urdfdom's XML parser) before nodtamp/robot/detail/urdf_xml.hpp"
+#error "urdf_parser.h brought neither TinyXML nor TinyXML-2: this urdfdom is not one nodtamp knows"
 #endif
 
 namespace nodtamp::robot::detail_xml {
