@@ -1,9 +1,14 @@
-// A URDF of the reference arm written from panda.md, loaded as a Robot, against the built-in PandaArm.
+// A URDF of the reference arm written from panda.md, loaded as a Robot, against the built-in PandaArm; and a
+// user's own robot through the same loader: data/robots/six_axis_arm.* (tools/make_six_axis_arm.py), a six-axis arm
+// in the usual industrial layout, placed in the world, with SRDF disabled pairs; the loader's errors for malformed
+// URDF and SRDF, one test per input.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <sstream>
 
+#include "nodtamp/collision/scene.hpp"
 #include "nodtamp/robot/ik.hpp"
 #include "nodtamp/robot/panda.hpp"
 #include "nodtamp/robot/urdf_arm.hpp"
@@ -105,6 +110,190 @@ TEST(UrdfArm, MalformedInputGetsClearErrors) {
   std::istringstream bad_radius("panda_link1 0 0 0 -0.1\n");
   expect_file_error([&] { arm.load_collision_spheres(bad_radius); }, "radius <= 0");
   EXPECT_THROW(arm.tool_pose(Eigen::VectorXd::Zero(6)), InvalidArgument);
+}
+
+// ---- a user's own robot ----------------------------------------------------------------------------------------
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+const std::string kData = std::string(NODTAMP_SOURCE_DATA_DIR) + "/robots/";
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+UrdfArm user_arm(const std::string& base = "base") {
+  UrdfArm arm = UrdfArm::from_file(kData + "six_axis_arm.urdf", base, "tool0");
+  std::ifstream spheres(kData + "six_axis_arm_spheres.txt");
+  arm.load_collision_spheres(spheres, "six_axis_arm_spheres.txt");
+  return arm;
+}
+
+/// The FileError message of f (and nothing written to stderr on the way), or "" when it did not throw.
+std::string file_error(const std::function<void()>& f) {
+  ::testing::internal::CaptureStderr();
+  std::string message;
+  try {
+    f();
+  } catch (const FileError& e) {
+    message = e.what();
+  }
+  const std::string printed = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(printed, "") << "printed on stderr while loading";
+  return message;
+}
+
+TEST(UserArm, TheChainMayStartAtAFrameFixedBesideTheRoot) {
+  const UrdfArm from_base = user_arm("base");
+  const UrdfArm from_root = user_arm("base_link");
+  EXPECT_EQ(from_base.dof(), 6);
+  EXPECT_EQ(from_base.link_names().front(), "base");
+  EXPECT_EQ(from_base.link_names()[1], "base_link");
+  EXPECT_EQ(from_base.continuous_joints(), (std::vector<bool>{false, false, false, false, false, true}));
+  // base is base_link turned by pi about z: root_T_tool = root_T_base * base_T_tool.
+  se3::Pose root_T_base = se3::Pose::Identity();
+  root_T_base.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Rng rng(3);
+  for (int k = 0; k < 100; ++k) {
+    const Eigen::VectorXd q = from_base.random_configuration(rng);
+    EXPECT_LT(((root_T_base * from_base.tool_pose(q)).matrix() - from_root.tool_pose(q).matrix()).norm(), 1e-12);
+  }
+  // A base that is fixed to no ancestor of the tip through fixed joints only is refused, naming the joint.
+  EXPECT_THAT(file_error([] { (void)UrdfArm::from_file(kData + "six_axis_arm.urdf", "wrist_1_link", "upper_arm_link"); }),
+              AllOf(HasSubstr("does not descend from 'wrist_1_link'"), HasSubstr("joint 'wrist_1_joint'")));
+}
+
+TEST(UserArm, SetBaseMovesEveryLinkTheToolAndTheJacobian) {
+  const UrdfArm unplaced = user_arm();
+  UrdfArm placed = unplaced;
+  Rng rng(5);
+  const se3::Pose world_T_base = se3::random_pose(rng);
+  placed.set_base(world_T_base);
+  EXPECT_TRUE(placed.base().isApprox(world_T_base));
+  std::vector<se3::Pose> a(static_cast<std::size_t>(unplaced.num_links())), b(a.size());
+  for (int k = 0; k < 50; ++k) {
+    const Eigen::VectorXd q = unplaced.random_configuration(rng);
+    unplaced.link_poses(q, a);
+    placed.link_poses(q, b);
+    for (std::size_t i = 0; i < a.size(); ++i) EXPECT_LT(((world_T_base * a[i]).matrix() - b[i].matrix()).norm(), 1e-12);
+    EXPECT_LT(((world_T_base * unplaced.tool_pose(q)).matrix() - placed.tool_pose(q).matrix()).norm(), 1e-12);
+    // Both rows of the Jacobian are world-frame vectors: they turn with the base.
+    const auto J = unplaced.tool_jacobian(q), Jw = placed.tool_jacobian(q);
+    EXPECT_LT((world_T_base.linear() * J.topRows<3>() - Jw.topRows<3>()).norm(), 1e-12);
+    EXPECT_LT((world_T_base.linear() * J.bottomRows<3>() - Jw.bottomRows<3>()).norm(), 1e-12);
+  }
+  se3::Pose nan_pose = se3::Pose::Identity();
+  nan_pose.translation().y() = std::nan("");
+  EXPECT_THROW(placed.set_base(nan_pose), InvalidArgument);
+  EXPECT_TRUE(placed.base().isApprox(world_T_base));
+}
+
+TEST(UserArm, AdjacencyBySDefaultAndSrdfDisabledPairs) {
+  UrdfArm arm = user_arm();
+  const int base = arm.link_index("base"), base_link = arm.link_index("base_link"), shoulder = arm.link_index("shoulder_link");
+  const int forearm = arm.link_index("forearm_link"), wrist_2 = arm.link_index("wrist_2_link");
+  const int wrist_3 = arm.link_index("wrist_3_link"), flange = arm.link_index("flange");
+  EXPECT_TRUE(arm.self_collision_excluded(base, base_link));     // one rigid body
+  EXPECT_TRUE(arm.self_collision_excluded(wrist_3, flange));     // one rigid body
+  EXPECT_TRUE(arm.self_collision_excluded(base_link, shoulder)); // one joint apart
+  EXPECT_FALSE(arm.self_collision_excluded(forearm, wrist_2));   // two joints apart
+  // Without the SRDF the wrist's spheres overlap everywhere: no configuration is valid.
+  Rng rng(8);
+  {
+    const collision::Scene<UrdfArm> scene{arm};
+    int valid = 0;
+    for (int k = 0; k < 200; ++k) valid += scene.valid(arm.random_configuration(rng));
+    EXPECT_EQ(valid, 0);
+  }
+  EXPECT_EQ(arm.load_srdf(kData + "six_axis_arm.srdf"), 4);
+  EXPECT_TRUE(arm.self_collision_excluded(forearm, wrist_2));
+  EXPECT_TRUE(arm.self_collision_excluded(wrist_2, forearm));
+  const collision::Scene<UrdfArm> scene{arm};
+  int valid = 0;
+  for (int k = 0; k < 200; ++k) valid += scene.valid(arm.random_configuration(rng));
+  EXPECT_GT(valid, 100);  // the rest are real folds of the arm onto itself
+  EXPECT_LT(valid, 200);
+  // disable_collisions by name; a link outside the chain is ignored, a link the URDF lacks is an error.
+  EXPECT_TRUE(arm.disable_collisions("shoulder_link", "wrist_3_link"));
+  EXPECT_TRUE(arm.self_collision_excluded(shoulder, wrist_3));
+  EXPECT_THAT([&] { arm.disable_collisions("shoulder_link", "gripper"); },
+              ::testing::ThrowsMessage<InvalidArgument>(HasSubstr("no link 'gripper'")));
+}
+
+TEST(UserArm, SrdfErrorsNameTheLineAndChangeNothing) {
+  UrdfArm arm = user_arm();
+  const auto before = arm.disabled_pairs();
+  const std::string head = "<?xml version='1.0'?>\n<robot name='six_axis_arm'>\n";
+  EXPECT_THAT(file_error([&] {
+                arm.load_srdf_string(head + "<disable_collisions link1='forearm_link' link2='wrist_2_link'/>\n"
+                                            "<disable_collisions link1='forearm_link' link2='gripper'/>\n</robot>", "'arm.srdf'");
+              }),
+              AllOf(HasSubstr("SRDF 'arm.srdf' line 4"), HasSubstr("'gripper'")));
+  EXPECT_THAT(file_error([&] { arm.load_srdf_string(head + "<disable_collisions link1='forearm_link'/>\n</robot>"); }),
+              HasSubstr("needs link1 and link2"));
+  EXPECT_THAT(file_error([&] { arm.load_srdf_string(head + "<disable_collisions link1='a'"); }), HasSubstr("not well-formed XML"));
+  EXPECT_THAT(file_error([&] { arm.load_srdf("/nonexistent/arm.srdf"); }), HasSubstr("cannot open SRDF"));
+  EXPECT_EQ(arm.disabled_pairs(), before);
+}
+
+// ---- malformed URDF: one input each, the message names the element and the problem, nothing on stderr -----------
+
+std::string with(const std::string& from, const std::string& to) {
+  std::string text = read_text(kData + "six_axis_arm.urdf");
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return at == std::string::npos ? text : text.replace(at, from.size(), to);
+}
+std::string load_error(const std::string& text) {
+  return file_error([&] { (void)UrdfArm::from_string(text, "base", "tool0", se3::Pose::Identity(), "'arm.urdf'"); });
+}
+
+TEST(UrdfErrors, NaNInAnOrigin) {
+  EXPECT_THAT(load_error(with("xyz=\"-0.425 0 0\"", "xyz=\"nan 0 0\"")),
+              AllOf(HasSubstr("nodtamp: URDF 'arm.urdf' line"), HasSubstr("joint 'elbow_joint'"),
+                    HasSubstr("<origin xyz=\"nan 0 0\"> is not 3 finite numbers")));
+}
+TEST(UrdfErrors, AWordInAnOrigin) {
+  EXPECT_THAT(load_error(with("xyz=\"-0.425 0 0\"", "xyz=\"0.1 abc 0\"")),
+              AllOf(HasSubstr("joint 'elbow_joint'"), HasSubstr("<origin xyz=\"0.1 abc 0\">")));
+}
+TEST(UrdfErrors, AJointWhoseParentLinkIsMissing) {
+  // urdfdom's own reason, captured instead of printed.
+  EXPECT_THAT(load_error(with("<parent link=\"forearm_link\"/>", "<parent link=\"no_such_link\"/>")),
+              AllOf(HasSubstr("URDF 'arm.urdf'"), HasSubstr("no_such_link")));
+}
+TEST(UrdfErrors, ALimitWithoutBoundsForARevoluteJoint) {
+  EXPECT_THAT(load_error(with("<limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\"", "<limit")),
+              AllOf(HasSubstr("joint 'elbow_joint' (revolute)"), HasSubstr("without lower and upper")));
+}
+TEST(UrdfErrors, ARevoluteJointWithoutALimit) {
+  EXPECT_THAT(load_error(with("<limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\" effort=\"150\" velocity=\"3.15\"/>", "")),
+              AllOf(HasSubstr("joint 'elbow_joint' (revolute)"), HasSubstr("has no <limit>")));
+}
+TEST(UrdfErrors, LimitsTheWrongWayRound) {
+  EXPECT_THAT(load_error(with("<limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\"", "<limit lower=\"1\" upper=\"-1\"")),
+              AllOf(HasSubstr("joint 'elbow_joint'"), HasSubstr("lower 1.000000 must not exceed upper -1.000000")));
+}
+TEST(UrdfErrors, NotXml) {
+  EXPECT_THAT(load_error("<robot name='x'><link name="), HasSubstr("not well-formed XML"));
+}
+
+// ---- sizes before arithmetic ------------------------------------------------------------------------------------
+
+TEST(UserArm, MotionChecksOfTheWrongSizeThrowBeforeReading) {
+  UrdfArm arm = user_arm();
+  arm.load_srdf(kData + "six_axis_arm.srdf");
+  const collision::Scene<UrdfArm> scene{arm};
+  const Eigen::VectorXd six = Eigen::VectorXd::Zero(6), seven = Eigen::VectorXd::Zero(7), five = Eigen::VectorXd::Zero(5);
+  EXPECT_THAT([&] { (void)scene.motion_valid(seven, six, 0.01); },
+              ::testing::ThrowsMessage<InvalidArgument>(HasSubstr("motion_valid start has 7 joints, the robot has 6")));
+  EXPECT_THAT([&] { (void)scene.motion_valid(six, five, 0.01); },
+              ::testing::ThrowsMessage<InvalidArgument>(HasSubstr("motion_valid end has 5 joints, the robot has 6")));
+  EXPECT_THAT([&] { (void)scene.valid(five); },
+              ::testing::ThrowsMessage<InvalidArgument>(HasSubstr("configuration has 5 joints, the robot has 6")));
 }
 
 }  // namespace
