@@ -296,4 +296,36 @@ TEST(UserArm, MotionChecksOfTheWrongSizeThrowBeforeReading) {
               ::testing::ThrowsMessage<InvalidArgument>(HasSubstr("configuration has 5 joints, the robot has 6")));
 }
 
+// ---- whole turns ------------------------------------------------------------------------------------------------
+
+TEST(UserArm, NearestEquivalentKeepsThePoseAndComesNearer) {
+  const UrdfArm arm = user_arm();
+  EXPECT_EQ(arm.revolute_joints(), std::vector<bool>(6, true));
+  Rng rng(12);
+  int moved = 0;
+  for (int k = 0; k < 500; ++k) {
+    const Eigen::VectorXd q = arm.random_configuration(rng), reference = arm.random_configuration(rng);
+    const Eigen::VectorXd e = robot::nearest_equivalent(arm, q, reference);
+    EXPECT_LT((arm.tool_pose(e).matrix() - arm.tool_pose(q).matrix()).norm(), 1e-9);
+    EXPECT_LE((e - reference).norm(), (q - reference).norm() + 1e-12);
+    EXPECT_TRUE((e.array() >= arm.lower_limits().array()).all() && (e.array() <= arm.upper_limits().array()).all());
+    for (int i = 0; i < arm.dof(); ++i) {
+      const double turns = (e[i] - q[i]) / (2.0 * M_PI);
+      EXPECT_NEAR(turns, std::round(turns), 1e-9);  // whole turns only
+      // No other turn within the limits is nearer to the reference.
+      for (const double other : {e[i] - 2.0 * M_PI, e[i] + 2.0 * M_PI}) {
+        if (other >= arm.lower_limits()[i] && other <= arm.upper_limits()[i]) {
+          EXPECT_GE(std::abs(other - reference[i]), std::abs(e[i] - reference[i]) - 1e-12);
+        }
+      }
+    }
+    moved += (e - q).norm() > 1.0;
+  }
+  EXPECT_GT(moved, 100);  // with +-2 pi limits many draws have a nearer turn
+  // The identity: q nearest to itself.
+  const Eigen::VectorXd q = arm.random_configuration(rng);
+  EXPECT_EQ(robot::nearest_equivalent(arm, q, q), q);
+  EXPECT_THROW((void)robot::nearest_equivalent(arm, q, Eigen::VectorXd::Zero(5)), InvalidArgument);
+}
+
 }  // namespace
