@@ -4,8 +4,10 @@
 #include <array>
 #include <functional>
 #include <limits>
+#include <map>
 #include <memory>
 #include <random>
+#include <set>
 
 #include "nodtamp/collision/fcl_checker.hpp"
 #include "nodtamp/collision/scene.hpp"
@@ -96,8 +98,45 @@ TEST(Scene, PandaReferenceConfigurationsAreSelfCollisionFree) {
     const auto contact = scene.first_contact(q);
     EXPECT_FALSE(contact.has_value()) << contact->describe();
   }
-  // The exclusion table leaves 30 link pairs to check; none of them touches at ready.
-  EXPECT_EQ(scene.self_collision_pairs().size(), 30u);
+  // The exclusion table leaves 38 link pairs to check; none of them touches at ready.
+  EXPECT_EQ(scene.self_collision_pairs().size(), 38u);
+}
+
+TEST(Scene, PandaSelfCollisionExclusionsAreThePairsThatTouchByConstruction) {
+  // Beyond the arm's two-joint rule, a pair may be excluded only when its spheres overlap at every configuration
+  // (at some finger opening): link7 against the hand, the hand against the fingers, the fingers against each other.
+  // Link5 against the hand touches in about 3% of random configurations, by up to 4 cm: it must be checked.
+  for (const auto fingers : {PandaArm::FingerSpheres::kPandaMd, PandaArm::FingerSpheres::kFingerBox}) {
+    std::map<std::pair<int, int>, int> touching;  // pair -> configurations (of 3 openings x 1000) where it overlaps
+    Rng rng(31);
+    for (const double opening : {0.0, 0.04, 0.08}) {
+      const PandaArm arm(se3::Pose::Identity(), opening, fingers);
+      const auto spheres = arm.collision_spheres();
+      std::array<se3::Pose, PandaArm::kNumLinks> T;
+      for (int k = 0; k < 1000; ++k) {
+        arm.link_poses(arm.random_configuration(rng), T);
+        std::set<std::pair<int, int>> seen;
+        for (std::size_t i = 0; i < spheres.size(); ++i)
+          for (std::size_t j = i + 1; j < spheres.size(); ++j) {
+            const int a = std::min(spheres[i].link, spheres[j].link), b = std::max(spheres[i].link, spheres[j].link);
+            if (a == b) continue;
+            const double reach = spheres[i].radius + spheres[j].radius;
+            if ((T[spheres[i].link] * spheres[i].center - T[spheres[j].link] * spheres[j].center).norm() <= reach)
+              seen.insert({a, b});
+          }
+        for (const auto& p : seen) ++touching[p];
+      }
+    }
+    const PandaArm arm(se3::Pose::Identity(), 0.04, fingers);
+    for (int a = 0; a < PandaArm::kNumLinks; ++a)
+      for (int b = a + 1; b < PandaArm::kNumLinks; ++b) {
+        if (!arm.self_collision_excluded(a, b) || b <= PandaArm::kLink7) continue;  // checked, or the arm's rule
+        const int count = touching.count({a, b}) ? touching.at({a, b}) : 0;
+        EXPECT_GE(count, 1000) << "links " << a << " and " << b << " are excluded but overlap in only " << count
+                               << " of 3000 configurations";
+      }
+    EXPECT_FALSE(arm.self_collision_excluded(5, PandaArm::kHand));
+  }
 }
 
 TEST(Scene, CageStartAndGoalAreValidAndTheCageBlocksSomething) {

@@ -221,14 +221,15 @@ class PandaArm {
     return fingers_ == FingerSpheres::kPandaMd ? spheres() : finger_box_spheres();
   }
 
-  /// Self-collision pairs that are never checked: links within two joints of each other along the chain, the hand
-  /// and fingers against each other and against link6/link7 (they touch by construction).
+  /// Self-collision pairs that are never checked: arm links within two joints of each other along the chain, the
+  /// hand and fingers against each other, and link7 against the hand it carries (these touch by construction).
+  /// Everything else is checked: link5 and link6 reach the hand and fingers when the wrist folds.
   bool self_collision_excluded(int a, int b) const {
     if (a > b) std::swap(a, b);
     if (a == b) return true;
-    if (b <= kLink7) return b - a <= 2;  // neighbouring arm links share a joint housing
-    if (a >= kHand) return true;         // hand and fingers
-    return a >= 5;                       // link5, link6, link7 against the hand and fingers
+    if (b <= kLink7) return b - a <= 2;      // neighbouring arm links share a joint housing
+    if (a >= kHand) return true;             // hand and fingers
+    return a == kLink7 && b == kHand;        // the hand sits on link7's flange
   }
 
   /// Modified DH parameters (panda.md). alpha is 0 or +-pi/2: its cosines and sines are stored exactly so that no
