@@ -9,7 +9,9 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -71,6 +73,15 @@ class FileError : public std::runtime_error {
 namespace detail {
 
 [[noreturn]] inline void fail(const std::string& what) { throw InvalidArgument("nodtamp: " + what); }
+
+/// The whole file as bytes; throws FileError "cannot open <kind> file '<path>'".
+inline std::string read_file(const std::string& path, const char* kind) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw FileError(std::string("cannot open ") + kind + " file '" + path + "'");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
 
 /// Throws unless every coefficient of m is finite.
 template <class Derived>

@@ -324,7 +324,7 @@ class Scene {
     require_size(a, "motion_valid start");
     require_size(b, "motion_valid end");
     if (!(resolution > 0.0)) detail::fail("motion_valid resolution must be positive");
-    return motion_valid_by_bisection(a, b, effective_resolution(a, b, resolution),
+    return motion_valid_by_bisection(a, b, sphere_step_resolution(a, b, resolution),
                                      [this](const Configuration& q) { return valid(q); }, states);
   }
 
@@ -333,6 +333,14 @@ class Scene {
   double effective_resolution(const Configuration& a, const Configuration& b, double resolution) const {
     require_size(a, "effective_resolution start");
     require_size(b, "effective_resolution end");
+    return sphere_step_resolution(a, b, resolution);
+  }
+  /// Per-joint bound on sphere speed, metres per radian (estimated at construction; see refresh_robot).
+  const Configuration& lever_arms() const { return lever_; }
+
+ private:
+  /// effective_resolution for configurations whose sizes were checked.
+  double sphere_step_resolution(const Configuration& a, const Configuration& b, double resolution) const {
     if (!(settings_.max_sphere_step > 0.0)) return resolution;
     const Configuration delta = b - a;
     const double sweep = delta.cwiseAbs().dot(lever_);
@@ -340,9 +348,8 @@ class Scene {
     if (!(sweep > 0.0) || !(length > 0.0)) return resolution;
     return std::min(resolution, length * settings_.max_sphere_step / sweep);
   }
-  /// Per-joint bound on sphere speed, metres per radian (estimated at construction; see refresh_robot).
-  const Configuration& lever_arms() const { return lever_; }
 
+ public:
   /// The first contact found at q (the reason q is invalid), or nothing when q is valid.
   std::optional<Contact> first_contact(const Configuration& q) const {
     Contact c;

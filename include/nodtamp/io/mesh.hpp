@@ -32,14 +32,6 @@ namespace detail_mesh {
   throw FileError(source + ": " + what);
 }
 
-inline std::string read_all(const std::string& path, const char* kind) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw FileError(std::string("cannot open ") + kind + " file '" + path + "'");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 inline double parse_double(const std::string& token, const std::string& source, int line) {
   char* end = nullptr;
   const double v = std::strtod(token.c_str(), &end);
@@ -114,7 +106,7 @@ inline Mesh parse_obj(const std::string& text, const std::string& source = "<obj
   return detail_mesh::to_mesh(vertices, triangles);
 }
 
-inline Mesh load_obj(const std::string& path) { return parse_obj(detail_mesh::read_all(path, "OBJ"), "'" + path + "'"); }
+inline Mesh load_obj(const std::string& path) { return parse_obj(nodtamp::detail::read_file(path, "OBJ"), "'" + path + "'"); }
 
 /// Parses STL bytes, binary or ASCII (ASCII when it starts with "solid" and is not exactly a binary file's size).
 inline Mesh parse_stl(const std::string& bytes, const std::string& source = "<stl>") {
@@ -165,7 +157,7 @@ inline Mesh parse_stl(const std::string& bytes, const std::string& source = "<st
   return detail_mesh::to_mesh(vertices, triangles);
 }
 
-inline Mesh load_stl(const std::string& path) { return parse_stl(detail_mesh::read_all(path, "STL"), "'" + path + "'"); }
+inline Mesh load_stl(const std::string& path) { return parse_stl(nodtamp::detail::read_file(path, "STL"), "'" + path + "'"); }
 
 /// Parses a PLY file's vertices as a 3 x N point cloud.
 inline Eigen::Matrix3Xd parse_ply_points(const std::string& bytes, const std::string& source = "<ply>") {
@@ -269,7 +261,7 @@ inline Eigen::Matrix3Xd parse_ply_points(const std::string& bytes, const std::st
 }
 
 inline Eigen::Matrix3Xd load_ply_points(const std::string& path) {
-  return parse_ply_points(detail_mesh::read_all(path, "PLY"), "'" + path + "'");
+  return parse_ply_points(nodtamp::detail::read_file(path, "PLY"), "'" + path + "'");
 }
 
 }  // namespace nodtamp::io

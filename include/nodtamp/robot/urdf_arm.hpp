@@ -129,7 +129,7 @@ class UrdfArm {
 
   static UrdfArm from_file(const std::string& path, const std::string& base_link, const std::string& tip_link,
                            const se3::Pose& tip_T_tool = se3::Pose::Identity()) {
-    return from_string(read_file(path, "URDF"), base_link, tip_link, tip_T_tool, "'" + path + "'");
+    return from_string(detail::read_file(path, "URDF"), base_link, tip_link, tip_T_tool, "'" + path + "'");
   }
 
   /// Checks what urdfdom handles badly or reports only on the console, before it sees the text: bytes that are
@@ -208,7 +208,7 @@ class UrdfArm {
     disabled_.insert(pairs.begin(), pairs.end());
     return static_cast<int>(pairs.size());
   }
-  int load_srdf(const std::string& path) { return load_srdf_string(read_file(path, "SRDF"), "'" + path + "'"); }
+  int load_srdf(const std::string& path) { return load_srdf_string(detail::read_file(path, "SRDF"), "'" + path + "'"); }
   /// The pairs disabled beyond the adjacency rule, as link indices (a < b).
   const std::set<std::pair<int, int>>& disabled_pairs() const { return disabled_; }
 
@@ -343,14 +343,6 @@ class UrdfArm {
   void check_size(const Configuration& q) const {
     if (q.size() != dof())
       detail::fail("UrdfArm configuration has " + std::to_string(q.size()) + " joints, the arm has " + std::to_string(dof()));
-  }
-
-  static std::string read_file(const std::string& path, const char* kind) {
-    std::ifstream in(path);
-    if (!in) throw FileError(std::string("cannot open ") + kind + " '" + path + "'");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
   }
 
   /// Only valid UTF-8 without NUL goes to the XML parser: TinyXML steps over a UTF-8 lead byte's whole sequence

@@ -104,25 +104,29 @@ PathClearance path_clearance(const R& robot, std::span<const typename R::Configu
   if (path.empty()) return result;
   centres(path[0], current);
   check();
+  std::vector<std::vector<Eigen::Vector3d>> along;  // sphere centres at the samples of one segment
   for (std::size_t i = 1; i < path.size(); ++i) {
-    // Enough samples that every sphere moves at most max_sphere_step between two of them, measured.
+    // Enough samples that every sphere moves at most max_sphere_step between two of them, measured; the centres of
+    // the accepted sampling are the ones checked.
     int n = 8;
     for (bool fine = false; !fine;) {
       fine = true;
       centres(path[i - 1], previous);
+      along.resize(static_cast<std::size_t>(n));
       for (int k = 1; k <= n && fine; ++k) {
-        centres(path[i - 1] + (static_cast<double>(k) / n) * (path[i] - path[i - 1]), current);
+        auto& at = along[static_cast<std::size_t>(k - 1)];
+        centres(path[i - 1] + (static_cast<double>(k) / n) * (path[i] - path[i - 1]), at);
         double step = 0.0;
-        for (std::size_t s = 0; s < spheres.size(); ++s) step = std::max(step, (current[s] - previous[s]).norm());
+        for (std::size_t s = 0; s < spheres.size(); ++s) step = std::max(step, (at[s] - previous[s]).norm());
         if (step > max_sphere_step) {
           n = static_cast<int>(std::ceil(n * step / max_sphere_step * 1.1));
           fine = false;
         }
-        previous.swap(current);
+        previous = at;
       }
     }
-    for (int k = 1; k <= n; ++k) {
-      centres(path[i - 1] + (static_cast<double>(k) / n) * (path[i] - path[i - 1]), current);
+    for (int k = 0; k < n; ++k) {
+      current.swap(along[static_cast<std::size_t>(k)]);
       check();
     }
   }
