@@ -5,13 +5,15 @@
 # beside it.
 # A compiled library: the trials for the shipped fields are instantiated once (world/src/instantiations.cpp), the
 # planner's in libnodtamp_instances, so that no world test, example or harness compiles the planner again.
+# Record files of evaluation runs (evaluation/records.hpp) are JSON Lines, read and written with nlohmann/json.
+find_package(nlohmann_json 3 REQUIRED)
 add_library(nodtamp_world STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/instantiations.cpp)
 add_library(nodtamp::world ALIAS nodtamp_world)
 set_target_properties(nodtamp_world PROPERTIES EXPORT_NAME world POSITION_INDEPENDENT_CODE ON)
 target_include_directories(nodtamp_world PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(nodtamp_world PUBLIC nodtamp nodtamp_instances fcl ccd PRIVATE $<BUILD_INTERFACE:nodtamp_project_flags>)
+target_link_libraries(nodtamp_world PUBLIC nodtamp nodtamp_instances fcl ccd nlohmann_json::nlohmann_json PRIVATE $<BUILD_INTERFACE:nodtamp_project_flags>)
 install(TARGETS nodtamp_world EXPORT nodtamp_worldTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(EXPORT nodtamp_worldTargets NAMESPACE nodtamp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

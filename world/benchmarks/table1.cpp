@@ -1,35 +1,39 @@
 // table1: the paper's Table 1 reproduced in the reference world, side by side with the paper's numbers.
 //
+// Running trials:
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
-//          [--field analytic|neural] [--model PATH] [--seed S] [--views K] [--noise METRES] [--mug-set S] [--mug-spread F] [--csv PATH]
-//          [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] [--quiet] [--min-success-rate R]
+//          [--seed S] [--field analytic|neural] [--model PATH] [--executor kinematic] [--views K] [--noise METRES]
+//          [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M]
+//          [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR]
+//          [--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]]
+//          [--csv PATH] [--examples N] [--quiet] [--min-success-rate R]
+// From records (the table of a finished run, or of the merged shards of one):
+//   table1 --from-records FILE... [--records MERGED] [--expect-records FILE] [--csv PATH] [--examples N]
+//          [--min-success-rate R]
 //
 // Progress (with an estimate of the time left) goes to stderr; the table, 95% Wilson confidence intervals,
-// failure reasons per method and the median planning time per trial go to stdout.
-#include <algorithm>
+// failure reasons per method and the median planning time per trial go to stdout. Records: docs/evaluation.md.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <filesystem>
 #include <fstream>
-#include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/descriptor/neural/ndf_field.hpp"
+#include "nodtamp/world/evaluation/table.hpp"
+#include "nodtamp/world/evaluation/run_trials.hpp"
+#include "nodtamp/world/evaluation/world_trials.hpp"
 #include "nodtamp/world/run_policy.hpp"
 
 namespace {
 
 using namespace nodtamp;
-
-const std::map<std::string, std::map<std::string, int>> kPaper = {
-    {"MugPicking", {{"NDF+", 80}, {"MimicGen+", 70}, {"NSC", 85}, {"Ours(-MP)", 80}, {"Ours(-SR)", 85}, {"Ours", 85}}},
-    {"MugInsertion", {{"NDF+", 75}, {"MimicGen+", 55}, {"NSC", 80}, {"Ours(-MP)", 85}, {"Ours(-SR)", 80}, {"Ours", 90}}},
-    {"TableClear", {{"NDF+", 60}, {"MimicGen+", 75}, {"NSC", 80}, {"Ours(-MP)", 75}, {"Ours(-SR)", 85}, {"Ours", 85}}},
-    {"TableClearHard", {{"NDF+", 40}, {"MimicGen+", 55}, {"NSC", 15}, {"Ours(-MP)", 50}, {"Ours(-SR)", 10}, {"Ours", 80}}}};
+namespace eval = world::evaluation;
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -39,29 +43,6 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-/// 95% Wilson score interval for k successes in n trials.
-std::pair<double, double> wilson(int k, int n) {
-  if (n == 0) return {0, 0};
-  const double z = 1.96, p = static_cast<double>(k) / n;
-  const double denom = 1 + z * z / n;
-  const double centre = (p + z * z / (2 * n)) / denom;
-  const double half = z * std::sqrt(p * (1 - p) / n + z * z / (4.0 * n * n)) / denom;
-  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
-}
-
-struct Cell {
-  int trials = 0, successes = 0;
-  std::vector<double> plan_ms;
-  std::map<std::string, int> failures;
-  std::vector<std::string> examples;
-};
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
 struct Options {
   int trials = 50;
   std::vector<std::string> tasks = {"MugPicking", "MugInsertion", "TableClear", "TableClearHard"};
@@ -69,6 +50,7 @@ struct Options {
   std::string field = "analytic";
   std::string model = std::string(NODTAMP_SOURCE_DATA_DIR) + "/models/ndf_mug_small.safetensors";
   std::string demos = std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos";
+  std::string executor = "kinematic";
   std::uint64_t seed = 1000;
   int views = 4;
   std::uint64_t mug_set = 0;  ///< world::TaskSettings::mug_set: 0 = test mugs 1..9, s > 0 = mugs 9s+1..9s+9
@@ -82,24 +64,44 @@ struct Options {
   bool grasp_closure = policy::PolicySettings{}.grasp_closure.enabled;  ///< PolicySettings::grasp_closure.enabled
   /// world::TrialSettings::planning_fingers: the planner's finger spheres
   robot::PandaArm::FingerSpheres planning_fingers = world::TrialSettings{}.planning_fingers;
+  bool deterministic = false;  ///< evaluation::use_iteration_limits_only: outcomes from the seed alone
+  int jobs = 1;
+  eval::Shard shard;
+  std::string records;         ///< write the records here (in --from-records mode: the merged records)
+  bool skip_complete = false;  ///< --records FILE already complete for this run and shard: do nothing
+  std::vector<std::string> from_records;
+  std::string expect_records;  ///< with --from-records: the outcomes must equal this file's
   std::string csv;
   bool quiet = false;
   int examples = 3;  ///< failure examples printed per cell
   double min_success_rate = -1.0;  ///< exit 3 when any cell falls below it (for the CI-sized run)
+  std::set<std::string> given;     ///< the options on the command line
 };
 
-[[noreturn]] void usage(const char* why) {
-  std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--field analytic|neural] "
-               "[--model PATH] [--seed S] [--views K] [--noise M] [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--csv PATH] [--demos DIR] [--examples N] [--quiet]\n", why);
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--seed S] "
+               "[--field analytic|neural] [--model PATH] [--executor kinematic] [--views K] [--noise M] [--mug-set S] "
+               "[--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] "
+               "[--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] "
+               "[--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]] [--csv PATH] [--examples N] "
+               "[--quiet] [--min-success-rate R]\n"
+               "       table1 --from-records FILE... [--records MERGED] [--expect-records FILE] [--csv PATH] "
+               "[--examples N] [--min-success-rate R]\n", why.c_str());
   std::exit(2);
+}
+
+bool on_off(const std::string& option, const std::string& v) {
+  if (v != "on" && v != "off") usage(option + " must be on or off");
+  return v == "on";
 }
 
 Options parse(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    o.given.insert(a);
     auto value = [&]() -> std::string {
-      if (i + 1 >= argc) usage(("missing value for " + a).c_str());
+      if (i + 1 >= argc) usage("missing value for " + a);
       return argv[++i];
     };
     try {
@@ -109,6 +111,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--field") o.field = value();
       else if (a == "--model") o.model = value();
       else if (a == "--demos") o.demos = value();
+      else if (a == "--executor") o.executor = value();
       else if (a == "--seed") o.seed = std::stoull(value());
       else if (a == "--views") o.views = std::stoi(value());
       else if (a == "--mug-set") o.mug_set = std::stoull(value());
@@ -118,32 +121,53 @@ Options parse(int argc, char** argv) {
       else if (a == "--smoothing") o.smoothing = std::stod(value());
       else if (a == "--cloud-radius") o.cloud_radius = std::stod(value());
       else if (a == "--overlap-sigmas") o.overlap_sigmas = std::stod(value());
-      else if (a == "--skill-collisions") {
-        const std::string v = value();
-        if (v != "on" && v != "off") usage("--skill-collisions must be on or off");
-        o.skill_collisions = v == "on";
-      }
-      else if (a == "--grasp-closure") {
-        const std::string v = value();
-        if (v != "on" && v != "off") usage("--grasp-closure must be on or off");
-        o.grasp_closure = v == "on";
-      } else if (a == "--finger-spheres") {
+      else if (a == "--skill-collisions") o.skill_collisions = on_off(a, value());
+      else if (a == "--grasp-closure") o.grasp_closure = on_off(a, value());
+      else if (a == "--finger-spheres") {
         const std::string v = value();
         if (v != "panda-md" && v != "finger-box") usage("--finger-spheres must be panda-md or finger-box");
         o.planning_fingers = v == "panda-md" ? robot::PandaArm::FingerSpheres::kPandaMd
                                              : robot::PandaArm::FingerSpheres::kFingerBox;
       }
+      else if (a == "--deterministic") o.deterministic = true;
+      else if (a == "--jobs") o.jobs = std::stoi(value());
+      else if (a == "--shard") {
+        const std::string v = value();
+        try {
+          o.shard = eval::parse_shard(v);
+        } catch (const InvalidArgument& e) {
+          usage(std::string("--shard: ") + e.what());
+        }
+      }
+      else if (a == "--records") o.records = value();
+      else if (a == "--skip-complete") o.skip_complete = true;
+      else if (a == "--from-records") {
+        while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) o.from_records.push_back(argv[++i]);
+        if (o.from_records.empty()) usage("--from-records needs at least one record file");
+      }
+      else if (a == "--expect-records") o.expect_records = value();
       else if (a == "--csv") o.csv = value();
       else if (a == "--quiet") o.quiet = true;
       else if (a == "--examples") o.examples = std::stoi(value());
       else if (a == "--min-success-rate") o.min_success_rate = std::stod(value());
-      else usage(("unknown option " + a).c_str());
+      else usage("unknown option " + a);
     } catch (const std::logic_error&) {
-      usage(("bad value for " + a).c_str());
+      usage("bad value for " + a);
     }
   }
-  if (o.trials < 1) usage("--trials must be >= 1");
   if (o.examples < 0) usage("--examples must be >= 0");
+  if (!o.from_records.empty()) {
+    // The run's settings come from the files: only what the output looks like may be given.
+    const std::set<std::string> allowed = {"--from-records", "--records", "--expect-records", "--csv", "--examples",
+                                           "--quiet", "--min-success-rate"};
+    for (const auto& g : o.given)
+      if (!allowed.count(g)) usage("--from-records takes the run from the files; " + g + " cannot be given with it");
+    return o;
+  }
+  if (!o.expect_records.empty()) usage("--expect-records goes with --from-records");
+  if (o.skip_complete && o.records.empty()) usage("--skip-complete needs --records FILE");
+  if (o.trials < 1) usage("--trials must be >= 1");
+  if (o.jobs < 1) usage("--jobs must be >= 1");
   if (o.views < 1 || o.views > 4) usage("--views must be 1 to 4");
   if (!(o.noise >= 0.0)) usage("--noise must be >= 0");
   if (!(o.mug_spread > 0.0 && o.mug_spread <= 1.5)) usage("--mug-spread must lie in (0, 1.5]");
@@ -152,8 +176,11 @@ Options parse(int argc, char** argv) {
   if (!(o.cloud_radius > 0.0) || !std::isfinite(o.cloud_radius)) usage("--cloud-radius must be > 0 metres");
   if (!(o.overlap_sigmas >= 0.0) || !std::isfinite(o.overlap_sigmas)) usage("--overlap-sigmas must be >= 0");
   if (o.field != "analytic" && o.field != "neural") usage("--field must be analytic or neural");
-  for (const auto& t : o.tasks) if (!kPaper.count(t)) usage(("unknown task " + t).c_str());
-  for (const auto& m : o.methods) if (!kPaper.at("MugPicking").count(m)) usage(("unknown method " + m).c_str());
+  if (o.executor != "kinematic") usage("--executor must be kinematic (the only executor of this build)");
+  if (o.tasks.empty()) usage("--tasks names no task");
+  if (o.methods.empty()) usage("--methods names no method");
+  for (const auto& t : o.tasks) if (!eval::paper_table1().count(t)) usage("unknown task " + t);
+  for (const auto& m : o.methods) if (!eval::paper_table1().at("MugPicking").count(m)) usage("unknown method " + m);
   return o;
 }
 
@@ -170,118 +197,140 @@ policy::Method method_of(const std::string& name) {
   return policy::Method::kOurs;
 }
 
-void print_header(const std::vector<std::string>& methods) {
-  std::printf("| task |");
-  for (const auto& m : methods) std::printf(" %s |", m.c_str());
-  std::printf("\n|---|");
-  for (std::size_t i = 0; i < methods.size(); ++i) std::printf("---|");
-  std::printf("\n");
+/// Everything besides the trial set that changes an outcome: two record files merge only when these are equal.
+/// Paths enter by file name, so that runs from two checkouts of the same data merge.
+eval::RecordFileHeader header_of(const Options& o) {
+  eval::RecordFileHeader h;
+  const auto file_name = [](const std::string& p) { return std::filesystem::path(p).filename().string(); };
+  h.settings = eval::Json{{"field", o.field},
+                          {"model", o.field == "neural" ? file_name(o.model) : ""},
+                          {"demos", file_name(o.demos)},
+                          {"executor", o.executor},
+                          {"views", o.views},
+                          {"noise", o.noise},
+                          {"mug_set", o.mug_set},
+                          {"mug_spread", o.mug_spread},
+                          {"grasp_retries", o.grasp_retries},
+                          {"smoothing", o.smoothing},
+                          {"cloud_radius", o.cloud_radius},
+                          {"overlap_sigmas", o.overlap_sigmas},
+                          {"skill_collisions", o.skill_collisions},
+                          {"grasp_closure", o.grasp_closure},
+                          {"finger_spheres", o.planning_fingers == robot::PandaArm::FingerSpheres::kPandaMd ? "panda-md" : "finger-box"},
+                          {"limits", o.deterministic ? "iterations" : "time"}};
+  h.trial_set = {o.tasks, o.methods, o.trials, o.seed};
+  h.shard = o.shard;
+  return h;
 }
 
-template <class Field>
-int run(const Options& o, const Field& field) {
-  world::ObservationSettings observation;
-  observation.cameras.resize(static_cast<std::size_t>(o.views));
-  observation.noise_sigma = o.noise;
-  const auto library = policy::make_feature_library(field, world::skills_from_demonstrations(o.demos, observation));
-  std::map<std::string, std::map<std::string, Cell>> cells;
-  const int total = static_cast<int>(o.tasks.size() * o.methods.size()) * o.trials;
-  int done = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (const auto& task_name : o.tasks) {
-    for (const auto& method_name : o.methods) {
-      Cell& cell = cells[task_name][method_name];
-      for (int trial = 0; trial < o.trials; ++trial) {
-        const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(trial);
-        world::TaskSettings task_settings;
-        task_settings.mug_set = o.mug_set;
-        task_settings.mug_spread = o.mug_spread;
-        const world::Task task = world::make_task(task_kind(task_name), seed, task_settings);
-        world::TrialSettings settings;
-        settings.observation = observation;
-        settings.observation.seed = seed;
-        settings.policy.method = policy::config_of(method_of(method_name));
-        settings.policy.seed = seed;
-        settings.policy.enumeration.max_grasp_retries = o.grasp_retries;
-        settings.policy.grasp_closure.enabled = o.grasp_closure;
-        settings.policy.observed.cloud_smoothing.radius = o.smoothing;
-        settings.policy.observed.cloud_radius = o.cloud_radius;
-        settings.policy.simulation.noise_overlap_sigmas = o.overlap_sigmas;
-        settings.policy.simulation.check_skill_collisions = o.skill_collisions;
-        settings.planning_fingers = o.planning_fingers;
-        const auto result = world::run_trial(task, field, library, settings);
-        ++cell.trials;
-        cell.successes += result.success;
-        cell.plan_ms.push_back(result.plan_ms);
-        if (!result.success) {
-          ++cell.failures[result.failure_kind];
-          if (cell.examples.size() < static_cast<std::size_t>(o.examples)) cell.examples.push_back("seed " + std::to_string(seed) + ": " + result.reason);
-        }
-        ++done;
-        if (!o.quiet) {
-          const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::fprintf(stderr, "\r[%d/%d] %-14s %-10s %3d/%3d ok, %.0f s elapsed, ~%.0f s left   ", done, total,
-                       task_name.c_str(), method_name.c_str(), cell.successes, cell.trials, elapsed,
-                       elapsed / done * (total - done));
-        }
-      }
-    }
-  }
-  if (!o.quiet) std::fprintf(stderr, "\n");
-
-  std::printf("Table 1 in the nodtamp reference world: success rate %% [95%% CI] (paper's number), %d trials per cell, "
-              "field %s, %d camera view(s), noise %.1f mm, mug set %llu, mug spread %.2f\n\n", o.trials, o.field.c_str(),
-              o.views, 1e3 * o.noise, static_cast<unsigned long long>(o.mug_set), o.mug_spread);
-  print_header(o.methods);
-  for (const auto& t : o.tasks) {
-    std::printf("| %s |", t.c_str());
-    for (const auto& m : o.methods) {
-      const Cell& c = cells[t][m];
-      const auto [lo, hi] = wilson(c.successes, c.trials);
-      std::printf(" %.0f [%.0f-%.0f] (%d) |", 100.0 * c.successes / c.trials, 100 * lo, 100 * hi, kPaper.at(t).at(m));
-    }
-    std::printf("\n");
-  }
-  std::printf("\nMedian planning time per trial (ms):\n\n");
-  print_header(o.methods);
-  for (const auto& t : o.tasks) {
-    std::printf("| %s |", t.c_str());
-    for (const auto& m : o.methods) std::printf(" %.0f |", median(cells[t][m].plan_ms));
-    std::printf("\n");
-  }
-  std::printf("\nFailure reasons (count by kind; first examples):\n");
-  for (const auto& t : o.tasks)
-    for (const auto& m : o.methods) {
-      const Cell& c = cells[t][m];
-      if (c.failures.empty()) continue;
-      std::printf("- %s / %s:", t.c_str(), m.c_str());
-      for (const auto& [kind, n] : c.failures) std::printf(" %s %d;", kind.c_str(), n);
-      std::printf("\n");
-      for (const auto& e : c.examples) std::printf("    %s\n", e.c_str());
-    }
+/// Exit 3 when a cell falls below --min-success-rate.
+int check_rates(const Options& o, const eval::RecordFileHeader& header, const std::vector<eval::TrialRecord>& records) {
   int status = 0;
-  for (const auto& t : o.tasks)
-    for (const auto& m : o.methods) {
-      const Cell& c = cells[t][m];
-      if (static_cast<double>(c.successes) / c.trials < o.min_success_rate) {
+  const auto cells = eval::cells_of(records, 0);
+  for (const auto& [t, row] : cells)
+    for (const auto& [m, c] : row)
+      if (c.rate() < o.min_success_rate) {
         std::fprintf(stderr, "table1: %s / %s succeeded in %d of %d trials, below --min-success-rate %.2f\n", t.c_str(),
                      m.c_str(), c.successes, c.trials, o.min_success_rate);
         status = 3;
       }
-    }
   if (!o.csv.empty()) {
     std::ofstream csv(o.csv);
+    csv << eval::format_csv(header, records);
     if (!csv) {
       std::fprintf(stderr, "table1: cannot write %s\n", o.csv.c_str());
       return 1;
     }
-    csv << "task,method,field,trials,successes,success_rate,median_plan_ms\n";
-    for (const auto& t : o.tasks)
-      for (const auto& m : o.methods) {
-        const Cell& c = cells[t][m];
-        csv << t << ',' << m << ',' << o.field << ',' << c.trials << ',' << c.successes << ','
-            << static_cast<double>(c.successes) / c.trials << ',' << median(c.plan_ms) << '\n';
-      }
+  }
+  return status;
+}
+
+template <class Field>
+int run(const Options& o, const Field& field) {
+  eval::RecordFileHeader header = header_of(o);
+  const std::string shard_name = std::to_string(o.shard.index) + "/" + std::to_string(o.shard.count);
+  if (o.skip_complete && eval::record_file_complete(o.records, header)) {
+    std::fprintf(stderr, "table1: shard %s: %s is complete, skipped\n", shard_name.c_str(), o.records.c_str());
+    return 0;
+  }
+  world::ObservationSettings observation;
+  observation.cameras.resize(static_cast<std::size_t>(o.views));
+  observation.noise_sigma = o.noise;
+  const auto library = policy::make_feature_library(field, world::skills_from_demonstrations(o.demos, observation));
+  const std::vector<eval::TrialSpec> specs = eval::select_shard(header.trial_set.specs(), o.shard);
+  std::optional<eval::RecordWriter> writer;
+  if (!o.records.empty()) writer.emplace(o.records, header);
+  std::vector<eval::TrialRecord> records;
+  int successes = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto run_one = [&](const eval::TrialSpec& spec) {
+    world::TaskSettings task_settings;
+    task_settings.mug_set = o.mug_set;
+    task_settings.mug_spread = o.mug_spread;
+    const world::Task task = world::make_task(task_kind(spec.task), spec.seed, task_settings);
+    world::TrialSettings settings;
+    settings.observation = observation;
+    settings.observation.seed = spec.seed;
+    settings.policy.method = policy::config_of(method_of(spec.method));
+    settings.policy.seed = spec.seed;
+    settings.policy.enumeration.max_grasp_retries = o.grasp_retries;
+    settings.policy.grasp_closure.enabled = o.grasp_closure;
+    settings.policy.observed.cloud_smoothing.radius = o.smoothing;
+    settings.policy.observed.cloud_radius = o.cloud_radius;
+    settings.policy.simulation.noise_overlap_sigmas = o.overlap_sigmas;
+    settings.policy.simulation.check_skill_collisions = o.skill_collisions;
+    settings.planning_fingers = o.planning_fingers;
+    if (o.deterministic) eval::use_iteration_limits_only(settings);
+    return eval::make_record(spec, task, world::run_trial(task, field, library, settings), o.field, o.executor);
+  };
+  const auto on_record = [&](const eval::TrialRecord& record, std::size_t done) {
+    if (writer) writer->write(record);
+    records.push_back(record);
+    successes += record.success;
+    if (o.quiet) return;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::fprintf(stderr, "\r[shard %s: %zu/%zu] %-14s %-10s %d ok, %.0f s elapsed, ~%.0f s left   ", shard_name.c_str(),
+                 done, specs.size(), record.task.c_str(), record.method.c_str(), successes, elapsed,
+                 elapsed / static_cast<double>(done) * static_cast<double>(specs.size() - done));
+  };
+  eval::run_trials(specs, eval::RunSettings{o.jobs}, run_one, on_record);
+  if (writer) writer->finish();
+  if (!o.quiet) std::fprintf(stderr, "\n");
+  if (o.shard.count > 1) std::printf("Shard %s of the trial set: %zu of its %zu trials.\n", shard_name.c_str(), specs.size(), header.trial_set.size());
+  std::fputs(eval::format_table(header, records, o.examples).c_str(), stdout);
+  return check_rates(o, header, records);
+}
+
+int from_records(const Options& o) {
+  std::vector<eval::RecordFile> files;
+  for (const auto& path : o.from_records) files.push_back(eval::read_record_file(path));
+  const std::vector<eval::TrialRecord> records = eval::merge_records(files);
+  eval::RecordFileHeader header = files.front().header;
+  header.shard = {};
+  if (!o.records.empty()) {
+    eval::RecordWriter writer(o.records, header);
+    for (const auto& r : records) writer.write(r);
+    writer.finish();
+  }
+  std::fputs(eval::format_table(header, records, o.examples).c_str(), stdout);
+  int status = check_rates(o, header, records);
+  if (!o.expect_records.empty()) {
+    const eval::RecordFile expected_file = eval::read_record_file(o.expect_records);
+    std::string difference;
+    std::vector<eval::TrialRecord> expected;
+    if (!expected_file.header.same_run(header)) difference = "it is a record of another run (settings or trial set differ)";
+    else expected = eval::merge_records({expected_file});
+    for (std::size_t i = 0; difference.empty() && i < std::min(records.size(), expected.size()); ++i)
+      if (!eval::same_outcome(records[i], expected[i]))
+        difference = "trial " + std::to_string(records[i].index) + " (" + records[i].task + ", " + records[i].method +
+                     ", seed " + std::to_string(records[i].seed) + ") differs: " + eval::to_json(records[i]).dump() +
+                     " against " + eval::to_json(expected[i]).dump();
+    if (difference.empty() && records.size() != expected.size()) difference = "the record counts differ";
+    if (!difference.empty()) {
+      std::fprintf(stderr, "table1: the records are not those of %s: %s\n", o.expect_records.c_str(), difference.c_str());
+      return 4;
+    }
+    std::fprintf(stderr, "table1: the %zu records have the outcomes of %s\n", records.size(), o.expect_records.c_str());
   }
   return status;
 }
@@ -291,6 +340,7 @@ int run(const Options& o, const Field& field) {
 int main(int argc, char** argv) {
   const Options o = parse(argc, argv);
   try {
+    if (!o.from_records.empty()) return from_records(o);
     if (o.field == "neural") {
       const auto field = descriptor::neural::NdfField::load(o.model);
       return run(o, field);
