@@ -92,6 +92,12 @@ if(NODTAMP_BUILD_TESTS)
 endif()
 if(NODTAMP_BUILD_WORLD)
   add_subdirectory(world)
+elseif(NODTAMP_BUILD_TESTS)
+  # The world's record files and trial runner are header-only (no world library, no FCL): their test builds without
+  # the world, so that the sanitizer build (NODTAMP_BUILD_WORLD=OFF) runs the record parser too.
+  find_package(nlohmann_json 3 REQUIRED)
+  nodtamp_add_gtest(world_records_test ${PROJECT_SOURCE_DIR}/world/tests/records_test.cpp world LINK nlohmann_json::nlohmann_json)
+  target_include_directories(world_records_test PRIVATE ${PROJECT_SOURCE_DIR}/world/include)
 endif()
 if(NODTAMP_BUILD_EXAMPLES)
   add_subdirectory(examples)

@@ -249,9 +249,19 @@ template <class Field>
 int run(const Options& o, const Field& field) {
   eval::RecordFileHeader header = header_of(o);
   const std::string shard_name = std::to_string(o.shard.index) + "/" + std::to_string(o.shard.count);
-  if (o.skip_complete && eval::record_file_complete(o.records, header)) {
-    std::fprintf(stderr, "table1: shard %s: %s is complete, skipped\n", shard_name.c_str(), o.records.c_str());
-    return 0;
+  if (o.skip_complete) {
+    switch (eval::existing_records(o.records, header)) {
+      case eval::ExistingRecords::kComplete:
+        std::fprintf(stderr, "table1: shard %s: %s is complete, skipped\n", shard_name.c_str(), o.records.c_str());
+        return 0;
+      case eval::ExistingRecords::kOtherRun:
+        std::fprintf(stderr, "table1: --skip-complete: %s holds the records of another run or shard (other options); "
+                     "it is left as it is: remove it or write elsewhere\n", o.records.c_str());
+        return 1;
+      case eval::ExistingRecords::kNone:
+      case eval::ExistingRecords::kIncomplete:
+        break;
+    }
   }
   world::ObservationSettings observation;
   observation.cameras.resize(static_cast<std::size_t>(o.views));

@@ -208,12 +208,15 @@ TEST_F(RecordFiles, RoundTripBitForBit) {
   const auto specs = small_set().specs();
   ASSERT_EQ(read.records.size(), specs.size());
   for (std::size_t i = 0; i < specs.size(); ++i) EXPECT_EQ(read.records[i], fake_record(specs[i])) << "record " << i;
-  EXPECT_TRUE(eval::record_file_complete(file, header_for({1, 1})));
-  EXPECT_FALSE(eval::record_file_complete(file, header_for({1, 2}))) << "another shard";
+  using eval::ExistingRecords;
+  EXPECT_EQ(eval::existing_records(file, header_for({1, 1})), ExistingRecords::kComplete);
+  EXPECT_EQ(eval::existing_records(file, header_for({1, 2})), ExistingRecords::kOtherRun) << "another shard";
   eval::RecordFileHeader other = header_for({1, 1});
   other.settings["noise"] = 0.005;
-  EXPECT_FALSE(eval::record_file_complete(file, other)) << "another run";
-  EXPECT_FALSE(eval::record_file_complete(path("absent.jsonl"), header_for({1, 1})));
+  EXPECT_EQ(eval::existing_records(file, other), ExistingRecords::kOtherRun) << "another run";
+  EXPECT_EQ(eval::existing_records(path("absent.jsonl"), header_for({1, 1})), ExistingRecords::kNone);
+  write_all(path("cut_header.jsonl"), read_all(file).substr(0, 50));
+  EXPECT_EQ(eval::existing_records(path("cut_header.jsonl"), header_for({1, 1})), ExistingRecords::kIncomplete);
 }
 
 TEST_F(RecordFiles, AFileCutShortIsIncompleteAndSaysWhere) {
@@ -227,7 +230,7 @@ TEST_F(RecordFiles, AFileCutShortIsIncompleteAndSaysWhere) {
   EXPECT_FALSE(cut.complete);
   EXPECT_EQ(cut.records.size(), 3u);
   EXPECT_NE(cut.incomplete.find("line 5 is cut in the middle"), std::string::npos) << cut.incomplete;
-  EXPECT_FALSE(eval::record_file_complete(file, header_for({1, 1})));
+  EXPECT_EQ(eval::existing_records(file, header_for({1, 1})), eval::ExistingRecords::kIncomplete);
   // Whole lines but no end line: a run that stopped between trials.
   const std::string unfinished = write_shard({1, 1}, false);
   const eval::RecordFile stopped = eval::read_record_file(unfinished);

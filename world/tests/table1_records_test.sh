@@ -51,6 +51,10 @@ expect_error 1 "shard 3/4 is missing" "$table1" --from-records "$tmp"/shard-{1,4
 expect_error 0 "is complete, skipped" "${run[@]}" --shard 2/4 --records "$tmp/shard-2-of-4.jsonl" --skip-complete
 "$table1" --from-records "$tmp"/shard-{1,2,3,4}-of-4.jsonl --expect-records "$tmp/unsharded.jsonl" > /dev/null ||
   fail "the rerun shard differs"
+# A resumed run does not overwrite the records of other options.
+expect_error 1 "holds the records of another run" "${run[@]}" --noise 0.003 --shard 2/4 --records "$tmp/shard-2-of-4.jsonl" --skip-complete
+"$table1" --from-records "$tmp"/shard-{1,2,3,4}-of-4.jsonl --expect-records "$tmp/unsharded.jsonl" > /dev/null ||
+  fail "the refused resume changed shard 2"
 # Records of another setting (noise) and of the timed limits are not merged with these.
 "${run[@]}" --noise 0.002 --shard 3/4 --records "$tmp/noisier.jsonl" > /dev/null
 expect_error 1 "setting 'noise' differs" "$table1" --from-records "$tmp"/shard-{1,2,4}-of-4.jsonl "$tmp/noisier.jsonl"

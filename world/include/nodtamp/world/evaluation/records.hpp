@@ -293,17 +293,34 @@ inline RecordFile read_record_file(const std::string& path) {
   return file;
 }
 
-/// Whether `path` holds a complete record file of `header`'s run and shard (what a resumed array job skips).
-/// A missing or unreadable file, an incomplete one or one of another run is not.
-inline bool record_file_complete(const std::string& path, const RecordFileHeader& header) {
-  std::ifstream probe(path);
-  if (!probe) return false;
+/// What a run resumed with `header` (its run and shard) finds at `path`.
+enum class ExistingRecords {
+  kNone,        ///< no file
+  kComplete,    ///< a complete record file of this run and shard: nothing to do
+  kIncomplete,  ///< this run and shard, stopped early, or a file whose header was cut: run it again
+  kOtherRun,    ///< the records of another run or shard: not to be overwritten by a resumed run
+};
+
+inline ExistingRecords existing_records(const std::string& path, const RecordFileHeader& header) {
+  if (!std::ifstream(path)) return ExistingRecords::kNone;
+  RecordFile file;
   try {
-    const RecordFile file = read_record_file(path);
-    return file.complete && file.header.same_run(header) && file.header.shard == header.shard;
+    file = read_record_file(path);
   } catch (const FileError&) {
-    return false;
+    // A header that does not parse was cut while being written (a run stopped at once); a readable header of
+    // another run with a malformed line later is still another run's file.
+    std::ifstream in(path);
+    std::string first;
+    std::getline(in, first);
+    try {
+      const RecordFileHeader other = header_from_json(Json::parse(first));
+      return other.same_run(header) && other.shard == header.shard ? ExistingRecords::kIncomplete : ExistingRecords::kOtherRun;
+    } catch (const std::exception&) {
+      return ExistingRecords::kIncomplete;
+    }
   }
+  if (!file.header.same_run(header) || !(file.header.shard == header.shard)) return ExistingRecords::kOtherRun;
+  return file.complete ? ExistingRecords::kComplete : ExistingRecords::kIncomplete;
 }
 
 namespace detail_records {
