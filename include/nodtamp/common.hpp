@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -76,6 +77,11 @@ namespace detail {
 
 /// The whole file as bytes; throws FileError "cannot open <kind> file '<path>'".
 inline std::string read_file(const std::string& path, const char* kind) {
+  // A directory opens as a stream on Linux (and reads as nothing or fails late): name it instead.
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw FileError(std::string(kind) + " file '" + path + "' is " +
+                    (std::filesystem::is_directory(path, ec) ? "a directory" : "not a regular file"));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FileError(std::string("cannot open ") + kind + " file '" + path + "'");
   std::ostringstream ss;

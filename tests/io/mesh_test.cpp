@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
 
 #include "nodtamp/io/mesh.hpp"
 
@@ -46,6 +47,9 @@ TEST(Obj, MalformedFilesGetClearErrors) {
   expect_error([] { io::parse_obj(""); }, "no vertices");
   expect_error([] { io::parse_obj("v 0 0 0\n"); }, "no faces");
   expect_error([] { io::load_obj("/nonexistent.obj"); }, "cannot open OBJ");
+  // A directory opens as a stream on Linux: it is named, not read as an empty or endless file.
+  expect_error([] { io::load_obj(std::filesystem::temp_directory_path().string()); }, "is a directory");
+  expect_error([] { io::load_stl(std::filesystem::temp_directory_path().string()); }, "is a directory");
 }
 
 std::string binary_stl(const std::vector<std::array<float, 9>>& tris, int declared = -1) {

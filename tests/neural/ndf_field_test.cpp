@@ -274,6 +274,81 @@ TEST(NdfWeightsFile, StructuralProblemsNameTheTensor) {
                        "NaN");
 }
 
+TEST(NdfWeightsFile, NonFiniteAndTransposedTensorsAreNamedByTheirStateDictNames) {
+  const auto original = io::SafetensorsFile::read(small_dense() / "weights.safetensors");
+  // A NaN in every kind of tensor is reported under the name the file gives it.
+  for (const std::string name : {"encoder.block_1.actvn_1.map_to_dir.weight", "encoder.block_4.shortcut.map_to_feat.weight",
+                                 "encoder.conv_pos.map_to_dir.weight", "decoder.block2.fc_1.bias", "decoder.block4.fc_0.weight"}) {
+    const auto shape = original.info(name).shape;
+    std::vector<float> values = original.values<float>(name);
+    values[values.size() / 2] = std::numeric_limits<float>::quiet_NaN();
+    expect_weights_error(edited_weights(name, [&](io::SafetensorsWriter& w) { w.add<float>(name, shape, values); }),
+                         "tensor '" + name + "' holds NaN or inf");
+  }
+  // A transposed matrix is reported as transposed, with the expected shape [out, in], not as a wrong width.
+  for (const std::string name : {"decoder.fc_in.weight", "encoder.fc_c.map_to_feat.weight", "encoder.fc_pos.map_to_feat.weight",
+                                 "encoder.conv_pos.map_to_feat.weight"}) {
+    const auto shape = original.info(name).shape;
+    ASSERT_EQ(shape.size(), 2u);
+    const std::vector<float> values = original.values<float>(name);
+    const std::vector<std::int64_t> transposed = {shape[1], shape[0]};
+    expect_weights_error(edited_weights(name, [&](io::SafetensorsWriter& w) { w.add<float>(name, transposed, values); }),
+                         "tensor '" + name + "' has shape " + io::shape_string(transposed));
+    expect_weights_error(edited_weights(name, [&](io::SafetensorsWriter& w) { w.add<float>(name, transposed, values); }),
+                         "transposed");
+  }
+  expect_weights_error(edited_weights("decoder.fc_in.weight",
+                                      [&](io::SafetensorsWriter& w) {
+                                        const auto shape = original.info("decoder.fc_in.weight").shape;
+                                        w.add<float>("decoder.fc_in.weight", {shape[1], shape[0]},
+                                                     original.values<float>("decoder.fc_in.weight"));
+                                      }),
+                       "expected " + io::shape_string(original.info("decoder.fc_in.weight").shape));
+}
+
+TEST(NdfField, ErrorsNameTheInputThatIsWrong) {
+  const auto expect_error = [](const auto& call, const std::string& needle, const std::string& not_this = "") {
+    try {
+      call();
+      ADD_FAILURE() << "accepted; expected an error saying: " << needle;
+    } catch (const std::exception& e) {
+      EXPECT_TRUE(dynamic_cast<const InvalidArgument*>(&e) || dynamic_cast<const FileError*>(&e)) << e.what();
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      if (!not_this.empty()) {
+        EXPECT_EQ(std::string(e.what()).find(not_this), std::string::npos) << e.what();
+      }
+    }
+  };
+  // A directory as the weights path (it opens as a stream and reports a size near 2^63).
+  expect_error([] { (void)NdfField::load(std::filesystem::temp_directory_path()); }, "is a directory");
+  expect_error([] { (void)NdfField::load(small_dense()); }, "is a directory");
+  const NdfField field = NdfField::load(small_dense() / "weights.safetensors");
+  const Scene scene = oracle_scene();
+  const Eigen::Vector3d mean = scene.cloud.rowwise().mean();
+  // A cloud given in the wrong unit: blamed on the cloud, not on the latent it would overflow.
+  const Points huge = ((scene.cloud.colwise() - mean) * 1e30).colwise() + mean;
+  expect_error([&] { (void)field.encode(huge); }, "from the cloud's mean", "latent");
+  // Just inside the limit the arithmetic is still finite (the limit is below the overflow, not at it).
+  const double radius = std::sqrt((scene.cloud.colwise() - mean).colwise().squaredNorm().maxCoeff());
+  const Points large = ((scene.cloud.colwise() - mean) * (0.99 * descriptor::neural::kMaxCloudRadius / radius)).colwise() + mean;
+  EXPECT_TRUE(field.encode(large).latent.allFinite());
+  const auto shape = field.encode(scene.cloud);
+  NdfField::Workspace ws;
+  Features f;
+  Points grad;
+  Points far = scene.queries.leftCols(3);
+  far.col(2) = shape.world_center + Eigen::Vector3d(1e18, 0, 0);
+  expect_error([&] { field.forward(shape, far, f, ws); }, "query 2 lies 1e+18 m from the shape's centre");
+  far.col(2) = shape.world_center + Eigen::Vector3d(0, 0, 0.99 * descriptor::neural::kMaxQueryDistance);
+  field.forward(shape, far, f, ws);
+  EXPECT_TRUE(f.allFinite());
+  // A NaN upstream would give a silent NaN gradient.
+  field.forward(shape, scene.queries.leftCols(4), f, ws);
+  Features upstream = Features::Ones(field.feature_dim(), 4);
+  upstream(7, 2) = std::numeric_limits<double>::quiet_NaN();
+  expect_error([&] { field.backward(shape, ws, upstream, grad); }, "backward's upstream contains NaN");
+}
+
 TEST(NdfWeightsFile, SaveLoadRoundTripIsExact) {
   const NdfWeights w = NdfWeights::load(small_dense() / "weights.safetensors");
   const auto path = std::filesystem::temp_directory_path() / "nodtamp_ndf_roundtrip.safetensors";

@@ -371,6 +371,12 @@ class SafetensorsFile {
  public:
   /// Reads and validates a file. Throws FileError if it cannot be read or is malformed.
   static SafetensorsFile read(const std::filesystem::path& path) {
+    // A directory opens as a stream on Linux and reports a size near 2^63: refuse anything but a regular file.
+    std::error_code ec;
+    if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+      throw FileError("nodtamp: safetensors file '" + path.string() + "' is " +
+                      (std::filesystem::is_directory(path, ec) ? "a directory" : "not a regular file") +
+                      ", not a file of weights");
     std::ifstream stream(path, std::ios::binary);
     if (!stream) throw FileError("nodtamp: cannot open safetensors file '" + path.string() + "'");
     stream.seekg(0, std::ios::end);

@@ -81,7 +81,13 @@ class NdfField {
   Eigen::Index feature_dim() const { return net_.descriptor_dim(); }
 
   /// Encodes a world-frame cloud (3 x N, N >= 20 for the kNN graph): centres it at its mean, latent = encoder(10 (P - mean)).
-  /// Throws InvalidArgument for fewer than 20 points or non-finite coordinates.
+  /// The centring is the original's too (its pipeline subtracts the cloud mean before the network), so the latent of
+  /// P equals the original network's latent of P - mean(P), and a query x is decoded as x - mean(P): to reproduce a
+  /// result of the original, give the same world-frame cloud and queries, or an already centred cloud (mean zero,
+  /// for which the centring changes nothing). The original's tensors are [N, 3]; the library's clouds are 3 x N:
+  /// `Points cloud = points_n_by_3.transpose();` (the same for queries).
+  /// Throws InvalidArgument for fewer than 20 points, non-finite coordinates, or a point more than
+  /// kMaxCloudRadius from the mean.
   Shape encode(const Points& cloud) const {
     if (cloud.cols() == 0) nodtamp::detail::fail("NDF field: the point cloud is empty");
     nodtamp::detail::require_finite(cloud, "NDF field: point cloud");
@@ -89,6 +95,8 @@ class NdfField {
       nodtamp::detail::fail("NDF field: the point cloud has " + std::to_string(cloud.cols()) +
                             " points; the encoder's kNN graph needs at least " + std::to_string(kNeighbours));
     const Eigen::Vector3d center = cloud.rowwise().mean();
+    detail::require_within(cloud, center, kMaxCloudRadius, "NDF field: point", "the cloud's mean",
+                           ": are the points in metres?");
     const Points centred_d = cloud.colwise() - center;
     const double rms = std::sqrt(centred_d.colwise().squaredNorm().mean());
     const Eigen::Matrix3Xf centred = centred_d.cast<float>();
@@ -122,7 +130,8 @@ class NdfField {
     return s;
   }
 
-  /// features (D x M) = normalized descriptors of the world-frame queries (3 x M; M = 0 gives D x 0).
+  /// features (D x M) = normalized descriptors of the world-frame queries (3 x M; M = 0 gives D x 0). Throws
+  /// InvalidArgument for non-finite queries and for a query more than kMaxQueryDistance from the shape's centre.
   void forward(const Shape& shape, const Points& queries, Features& features, Workspace& ws) const {
     decode(shape, queries, ws);
     ws.normalized = true;
@@ -147,6 +156,7 @@ class NdfField {
     if (upstream.rows() != feature_dim() || upstream.cols() != m)
       nodtamp::detail::fail("NDF field: upstream must be " + std::to_string(feature_dim()) + " x " +
                             std::to_string(m) + " (the last forward's queries)");
+    nodtamp::detail::require_finite(upstream, "NDF field: backward's upstream");
     ws.grad = upstream.cast<float>();
     if (ws.normalized) {
       // d(r/n)/dr^T g = (g - r <r, g>/n^2)/n when n > eps, g/eps when the norm is clamped.
@@ -266,6 +276,7 @@ class NdfField {
     if (shape.latent.rows() != z || shape.fc_in_position.rows() != h)
       nodtamp::detail::fail("NDF field: the Shape was not encoded by a network of this width");
     nodtamp::detail::require_finite(queries, "NDF field: queries");
+    detail::require_within(queries, shape.world_center, kMaxQueryDistance, "NDF field: query", "the shape's centre", "");
     ws.queries = -1;
     ws.scaled = ((queries.colwise() - shape.world_center) * double{kInputScale}).cast<float>();
     ws.raw.resize(feature_dim(), m);

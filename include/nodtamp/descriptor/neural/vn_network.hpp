@@ -18,6 +18,7 @@
 #include <nodtamp/io/safetensors.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -44,6 +45,12 @@ inline constexpr float kInputScale = 10.0f;
 /// Number of VN resnet blocks in the encoder and of ResnetBlockFC blocks in the decoder.
 inline constexpr int kEncoderBlocks = 5;
 inline constexpr int kDecoderBlocks = 5;
+/// encode takes clouds whose points lie within this distance (m) of their mean: beyond about 1e10 m the encoder's
+/// float32 activations overflow (a cloud that large is one not given in metres).
+inline constexpr double kMaxCloudRadius = 1e6;
+/// forward takes queries within this distance (m) of the shape's centre: beyond about 1e18 m the decoder's float32
+/// |p|^2 overflows and every descriptor would be NaN.
+inline constexpr double kMaxQueryDistance = 1e9;
 
 /// One encoder VNResnetBlockFC(2C -> C, size_h = C): out = shortcut x + fc_1 actvn_1(fc_0 actvn_0(x)).
 struct VnResnetBlockWeights {
@@ -126,12 +133,30 @@ struct NdfWeights {
         throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + t.name + "' has an implausible width");
       return static_cast<int>(t.shape[axis]);
     };
+    // The widths come from tensors whose shape cannot be read the wrong way round (conv_pos has 3 columns, z_in is
+    // square, fc_in.bias is a vector), so that a transposed matrix is reported as transposed, not as a wrong width.
     NdfWeights w;
+    if (file.info("encoder.conv_pos.map_to_feat.weight").shape.size() == 2 &&
+        file.info("encoder.conv_pos.map_to_feat.weight").shape[1] != 3)
+      throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor 'encoder.conv_pos.map_to_feat.weight' has shape " +
+                      io::shape_string(file.info("encoder.conv_pos.map_to_feat.weight").shape) + ", expected [C, 3]" +
+                      (file.info("encoder.conv_pos.map_to_feat.weight").shape[0] == 3 ? " (it is transposed)" : ""));
     w.encoder_hidden = width("encoder.conv_pos.map_to_feat.weight", 0);
-    w.latent_dim = width("encoder.fc_c.map_to_feat.weight", 0);
-    w.decoder_hidden = width("decoder.fc_in.weight", 0);
+    w.latent_dim = width("decoder.z_in.map_to_feat.weight", 0);
+    {
+      const io::TensorInfo& bias = file.info("decoder.fc_in.bias");
+      if (bias.shape.size() != 1 || bias.shape[0] <= 0 || bias.shape[0] > 65536)
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor 'decoder.fc_in.bias' has shape " +
+                        io::shape_string(bias.shape) + ", expected [H]");
+      w.decoder_hidden = static_cast<int>(bias.shape[0]);
+    }
     const std::int64_t c = w.encoder_hidden, z = w.latent_dim, h = w.decoder_hidden;
     const auto m = [&](const std::string& name, std::int64_t rows, std::int64_t cols) {
+      const std::vector<std::int64_t>& shape = file.info(name).shape;
+      if (cols >= 0 && rows != cols && shape == std::vector<std::int64_t>{cols, rows})
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + name + "' has shape " +
+                        io::shape_string(shape) + ", expected [" + std::to_string(rows) + ", " + std::to_string(cols) +
+                        "] (it is transposed: PyTorch's Linear stores [out, in])");
       return file.matrix<float>(name, rows, cols);
     };
     w.conv_pos_feat = m("encoder.conv_pos.map_to_feat.weight", c, 3);
@@ -166,26 +191,30 @@ struct NdfWeights {
       if (!mat.allFinite())
         throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + name + "' holds NaN or inf");
     };
-    check(w.conv_pos_feat, names[0]);
-    check(w.conv_pos_dir, names[1]);
-    check(w.fc_pos, names[2]);
-    for (const auto& blk : w.blocks) {
-      check(blk.actvn_0_dir, "encoder block actvn_0");
-      check(blk.fc_0, "encoder block fc_0");
-      check(blk.actvn_1_dir, "encoder block actvn_1");
-      check(blk.fc_1, "encoder block fc_1");
-      check(blk.shortcut, "encoder block shortcut");
+    check(w.conv_pos_feat, "encoder.conv_pos.map_to_feat.weight");
+    check(w.conv_pos_dir, "encoder.conv_pos.map_to_dir.weight");
+    check(w.fc_pos, "encoder.fc_pos.map_to_feat.weight");
+    for (int b = 0; b < kEncoderBlocks; ++b) {
+      const std::string p = "encoder.block_" + std::to_string(b) + ".";
+      const auto& blk = w.blocks[static_cast<std::size_t>(b)];
+      check(blk.actvn_0_dir, p + "actvn_0.map_to_dir.weight");
+      check(blk.fc_0, p + "fc_0.map_to_feat.weight");
+      check(blk.actvn_1_dir, p + "actvn_1.map_to_dir.weight");
+      check(blk.fc_1, p + "fc_1.map_to_feat.weight");
+      check(blk.shortcut, p + "shortcut.map_to_feat.weight");
     }
     check(w.actvn_c_dir, "encoder.actvn_c.map_to_dir.weight");
     check(w.fc_c, "encoder.fc_c.map_to_feat.weight");
     check(w.z_in, "decoder.z_in.map_to_feat.weight");
     check(w.fc_in, "decoder.fc_in.weight");
     check(w.fc_in_bias, "decoder.fc_in.bias");
-    for (const auto& blk : w.decoder_blocks) {
-      check(blk.fc_0, "decoder block fc_0");
-      check(blk.fc_0_bias, "decoder block fc_0 bias");
-      check(blk.fc_1, "decoder block fc_1");
-      check(blk.fc_1_bias, "decoder block fc_1 bias");
+    for (int b = 0; b < kDecoderBlocks; ++b) {
+      const std::string p = "decoder.block" + std::to_string(b) + ".";
+      const auto& blk = w.decoder_blocks[static_cast<std::size_t>(b)];
+      check(blk.fc_0, p + "fc_0.weight");
+      check(blk.fc_0_bias, p + "fc_0.bias");
+      check(blk.fc_1, p + "fc_1.weight");
+      check(blk.fc_1_bias, p + "fc_1.bias");
     }
     check(w.fc_out, "decoder.fc_out.weight");
     if (!std::isfinite(w.fc_out_bias)) check(Eigen::VectorXf::Constant(1, w.fc_out_bias), "decoder.fc_out.bias");
@@ -242,6 +271,27 @@ struct EncoderTrace {
 };
 
 namespace detail {
+
+/// "1e+30 m": a distance for an error message.
+inline std::string metres(double d) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g m", d);
+  return buffer;
+}
+
+/// Throws InvalidArgument naming the farthest column of `points` (3 x N, double) when it lies farther than `limit`
+/// from `center`: "<what> i lies D from <from>; ... within LIMIT (float32 arithmetic overflows beyond)<hint>".
+template <class Derived>
+void require_within(const Eigen::MatrixBase<Derived>& points, const Eigen::Vector3d& center, double limit,
+                    const std::string& what, const std::string& from, const std::string& hint) {
+  if (points.cols() == 0) return;
+  Eigen::Index farthest = 0;
+  const double distance = std::sqrt((points.template cast<double>().colwise() - center).colwise().squaredNorm().maxCoeff(&farthest));
+  if (!(distance <= limit))
+    nodtamp::detail::fail(what + " " + std::to_string(farthest) + " lies " + metres(distance) + " from " + from +
+                          "; the network takes points within " + metres(limit) +
+                          " (its float32 arithmetic overflows beyond)" + hint);
+}
 
 /// VNLeakyReLU with direction d (same layout as x, C x 3L):
 /// out = a x + (1 - a) (m x + (1 - m)(x - <x,d>/(<d,d> + eps) d)), m = [<x,d> >= 0], per channel and vector.
@@ -321,6 +371,8 @@ class NdfNetwork {
   MatrixXf encode_latent(const Eigen::Matrix3Xf& centred_points, EncoderTrace* trace = nullptr) const {
     nodtamp::detail::require_finite(centred_points, "NDF encoder: point cloud");
     const Eigen::Index n = centred_points.cols();
+    detail::require_within(centred_points, Eigen::Vector3d::Zero(), kMaxCloudRadius, "NDF encoder: point",
+                           "the origin of the centred cloud", ": are the points in metres?");
     const Eigen::Matrix3Xf x = centred_points * kInputScale;
     auto knn = knn_graph(x);
     const Eigen::Index c = w_.encoder_hidden;
