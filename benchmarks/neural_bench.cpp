@@ -13,6 +13,7 @@
 #include <nodtamp/descriptor/query_points.hpp>
 #include <nodtamp/optimize/ndf_optimize.hpp>
 #include <nodtamp/se3/se3.hpp>
+#include <nodtamp/simd/cpu.hpp>
 
 #include <cstdlib>
 #include <filesystem>
@@ -124,16 +125,28 @@ void optimization(benchmark::State& state, const std::string& variant, int kind)
   state.counters["err_deg"] = d.rotation * 180.0 / 3.14159265358979323846;
 }
 
+/// Registers `name/portable` (Eigen with the build's own flags) and `name/dispatched` (simd::gemm's run-time choice:
+/// the AVX2+FMA kernel where the CPU has it and the build is not already compiled for it), side by side in one run.
+template <class Function, class... Args>
+void register_both_kernels(const std::string& name, Function function, Args... args) {
+  for (const bool portable : {true, false}) {
+    const std::string full_name = name + (portable ? "/portable" : "/dispatched");
+    benchmark::RegisterBenchmark(full_name.c_str(), [=](benchmark::State& state) {
+      if (portable) nodtamp::simd::set_isa_override(nodtamp::simd::Isa::kPortable);
+      function(state, args...);
+      nodtamp::simd::clear_isa_override();
+      state.SetLabel(portable ? "portable" : nodtamp::simd::to_string(nodtamp::simd::active_isa()));
+    })->Unit(benchmark::kMillisecond);
+  }
+}
+
 const bool registered = [] {
   for (const std::string variant : {"small", "full"}) {
     if (!fs::exists(variant_dir(variant) / "weights.safetensors")) continue;
-    benchmark::RegisterBenchmark(("BM_NdfEncode1000/" + variant).c_str(), encode, variant)->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("BM_NdfDescriptors500/" + variant).c_str(), descriptors, variant, false)
-        ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("BM_NdfDescriptorsAndGradient500/" + variant).c_str(), descriptors, variant, true)
-        ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("BM_NdfDescriptorsAndJacobian500/" + variant).c_str(), jacobian, variant)
-        ->Unit(benchmark::kMillisecond);
+    register_both_kernels("BM_NdfEncode1000/" + variant, encode, variant);
+    register_both_kernels("BM_NdfDescriptors500/" + variant, descriptors, variant, false);
+    register_both_kernels("BM_NdfDescriptorsAndGradient500/" + variant, descriptors, variant, true);
+    register_both_kernels("BM_NdfDescriptorsAndJacobian500/" + variant, jacobian, variant);
     benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmOneIteration500/" + variant).c_str(), optimization, variant, 0)
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmToConvergence500/" + variant).c_str(), optimization, variant, 1)

@@ -4,11 +4,19 @@
 // so that each stays within the per-executable time budget under the sanitizers).
 #include "ndf_test_support.hpp"
 
+#include <nodtamp/simd/cpu.hpp>
+
 #include <algorithm>
 #include <iostream>
 #include <set>
+#include <tuple>
 
 namespace nodtamp {
+
+/// "small_dense_portable", "full_avx2": the instance names.
+inline std::string parity_case_name(const ::testing::TestParamInfo<std::tuple<std::string, simd::Isa>>& info) {
+  return std::get<0>(info.param) + (std::get<1>(info.param) == simd::Isa::kPortable ? "_portable" : "_dispatched");
+}
 
 using descriptor::Features;
 using descriptor::Points;
@@ -19,14 +27,20 @@ using descriptor::neural::NdfNetwork;
 
 constexpr double kTolerance = 1e-4;  // relative, float32 (the oracle's f32-vs-f64 errors are <= 5e-6)
 
-class NdfParity : public ::testing::TestWithParam<std::string> {
+/// (oracle variant, kernels): every case runs on the portable products and on the run-time dispatched ones
+/// (simd::gemm's AVX2+FMA kernel where the CPU has it; the portable path again where it does not).
+class NdfParity : public ::testing::TestWithParam<std::tuple<std::string, simd::Isa>> {
  protected:
   void SetUp() override {
-    dir_ = test::ndf_variant_dir(GetParam());
-    if (dir_.empty()) GTEST_SKIP() << "oracle variant '" << GetParam() << "' not present (set NODTAMP_NDF_FULL_DIR)";
+    simd::set_isa_override(std::get<1>(GetParam()));
+    dir_ = test::ndf_variant_dir(variant());
+    if (dir_.empty()) GTEST_SKIP() << "oracle variant '" << variant() << "' not present (set NODTAMP_NDF_FULL_DIR)";
   }
+  void TearDown() override { simd::clear_isa_override(); }
+  const std::string& variant() const { return std::get<0>(GetParam()); }
+  std::string label() const { return variant() + ", " + simd::to_string(simd::active_isa()); }
   void report(const std::string& what, double error) {
-    std::cout << "[parity " << GetParam() << "] " << what << " relative error " << error << "\n";
+    std::cout << "[parity " << label() << "] " << what << " relative error " << error << "\n";
     RecordProperty(what, std::to_string(error));
     EXPECT_LT(error, kTolerance) << what;
   }
@@ -64,7 +78,7 @@ TEST_P(NdfParity, EncoderDecoderAndGradientsMatchTheOriginal) {
       EXPECT_NEAR(dj, dk, 1e-5) << "point " << i << " has a neighbour torch did not choose";
     }
   }
-  std::cout << "[parity " << GetParam() << "] knn sets differing from torch: " << swapped << "\n";
+  std::cout << "[parity " << label() << "] knn sets differing from torch: " << swapped << "\n";
 
   // enc_conv_pos_pooled is [C, 3, N]; ours is C x 3N with column 3i + k.
   const auto conv = io.values<float>("enc_conv_pos_pooled");
@@ -114,7 +128,7 @@ TEST_P(NdfParity, WorldFrameEncodeCentresAtTheMean) {
   // The oracle's points are centred; shifting them into the world by `center` must give the same descriptors
   // through the public encode/forward path (the field subtracts the cloud mean from cloud and queries).
   // The centring path does not depend on the widths: one variant suffices.
-  if (GetParam() != "small_dense") GTEST_SKIP() << "world-frame path checked on small_dense";
+  if (variant() != "small_dense") GTEST_SKIP() << "world-frame path checked on small_dense";
   const auto io = io::SafetensorsFile::read(dir_ / "io.safetensors");
   const NdfField field = NdfField::load(dir_ / "weights.safetensors");
   const Eigen::Vector3d center = io.matrix<double>("center", 3, -1);

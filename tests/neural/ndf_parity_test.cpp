@@ -2,6 +2,7 @@
 #include "ndf_parity_cases.hpp"
 
 namespace nodtamp {
-INSTANTIATE_TEST_SUITE_P(Variants, NdfParity, ::testing::Values("small_dense", "small"),
-                         [](const auto& param_info) { return param_info.param; });
+INSTANTIATE_TEST_SUITE_P(Variants, NdfParity,
+                         ::testing::Combine(::testing::Values("small_dense", "small"), ::testing::Values(simd::Isa::kPortable, simd::Isa::kAvx2Fma)),
+                         parity_case_name);
 }  // namespace nodtamp

@@ -9,13 +9,15 @@
 ///
 /// The decoder input a0 = [|p|^2, <p, z_n>, <z_n, z_dir_n>] is affine in (p, |p|^2) up to its constant last Z
 /// entries, so fc_in(a0) = w_sq |p|^2 + (W_p z) p + const is folded at encode time: per query the decoder costs
-/// 10 H x H products forward and 10 backward (no 1+2Z wide product).
+/// 10 H x H products forward and 10 backward (no 1+2Z wide product). Those products run on simd::gemm: an AVX2+FMA
+/// kernel chosen at run time where the CPU has it, so the default build (plain x86-64 flags) is not the slow one.
 
 #include <Eigen/Core>
 #include <nodtamp/common.hpp>
 #include <nodtamp/descriptor/descriptor_field.hpp>
 #include <nodtamp/descriptor/field_jacobian.hpp>
 #include <nodtamp/descriptor/neural/vn_network.hpp>
+#include <nodtamp/simd/gemm.hpp>
 
 #include <array>
 #include <cmath>
@@ -175,9 +177,9 @@ class NdfField {
     ws.grad_t.resize(h, m);
     ws.grad_s.resize(h, m);
     for (int b = kDecoderBlocks - 1; b >= 0; --b) {
-      ws.grad_t.noalias() = fc_1_transposed_[static_cast<std::size_t>(b)] * ws.grad_x;
+      simd::gemm(ws.grad_t, fc_1_transposed_[static_cast<std::size_t>(b)], ws.grad_x);
       ws.grad_t.array() *= (ws.hidden[static_cast<std::size_t>(b)].array() > 0.0f).cast<float>();
-      ws.grad_s.noalias() = fc_0_transposed_[static_cast<std::size_t>(b)] * ws.grad_t;
+      simd::gemm(ws.grad_s, fc_0_transposed_[static_cast<std::size_t>(b)], ws.grad_t);
       const auto x_b = ws.raw.middleRows(offset(b + 1), h);
       ws.grad_s.array() *= (x_b.array() > 0.0f).cast<float>();
       ws.grad_x += ws.grad_s + ws.grad.middleRows(offset(b + 1), h);
@@ -223,12 +225,12 @@ class NdfField {
       for (int k = 0; k < 3; ++k)
         relu.middleCols(k * m, m) = t.middleRows(offset(b + 1), h).middleCols(k * m, m).cwiseProduct(
             (x.array() > 0.0f).cast<float>().matrix());
-      hidden.noalias() = blk.fc_0 * relu;
+      simd::gemm(hidden, blk.fc_0, relu);
       for (int k = 0; k < 3; ++k)
         hidden.middleCols(k * m, m).array() *= (hb.array() > 0.0f).cast<float>();
       auto next = t.middleRows(offset(b + 2), h);
       next = t.middleRows(offset(b + 1), h);
-      next.noalias() += blk.fc_1 * hidden;
+      simd::gemm_add(next, blk.fc_1, hidden);
     }
     ws.jacobian.resize(d, 3 * m);
     const double scale = kInputScale;  // dp/dx = 10 I
@@ -296,10 +298,10 @@ class NdfField {
       auto next = ws.raw.middleRows(offset(b + 2), h);
       ws.relu = x.cwiseMax(0.0f);
       hidden.resize(h, m);
-      hidden.noalias() = blk.fc_0 * ws.relu;
+      simd::gemm(hidden, blk.fc_0, ws.relu);
       hidden.colwise() += blk.fc_0_bias;
       ws.relu = hidden.cwiseMax(0.0f);
-      next.noalias() = blk.fc_1 * ws.relu;
+      simd::gemm(next, blk.fc_1, ws.relu);
       next.colwise() += blk.fc_1_bias;  // out = x + (W1 relu(h) + b1), as the original sums it
       next += x;
     }

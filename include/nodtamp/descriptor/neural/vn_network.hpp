@@ -16,11 +16,12 @@
 #include <Eigen/Geometry>
 #include <nodtamp/common.hpp>
 #include <nodtamp/io/safetensors.hpp>
+#include <nodtamp/simd/gemm.hpp>
 
 #include <algorithm>
-#include <cstdio>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -325,12 +326,19 @@ inline MatrixXf vn_mean_over_vectors(const MatrixXf& x) {
   return sum / static_cast<float>(vectors);
 }
 
+/// a * b on simd::gemm (the run-time dispatched kernel), into a new matrix.
+inline MatrixXf product(const MatrixXf& a, const MatrixXf& b) {
+  MatrixXf out(a.rows(), b.cols());
+  simd::gemm(out, a, b);
+  return out;
+}
+
 inline MatrixXf vn_resnet_block(const VnResnetBlockWeights& w, const MatrixXf& x) {
-  const MatrixXf a = vn_leaky_relu(x, w.actvn_0_dir * x);
-  const MatrixXf h = w.fc_0 * a;
-  const MatrixXf b = vn_leaky_relu(h, w.actvn_1_dir * h);
-  MatrixXf out = w.shortcut * x;
-  out.noalias() += w.fc_1 * b;
+  const MatrixXf a = vn_leaky_relu(x, product(w.actvn_0_dir, x));
+  const MatrixXf h = product(w.fc_0, a);
+  const MatrixXf b = vn_leaky_relu(h, product(w.actvn_1_dir, h));
+  MatrixXf out = product(w.shortcut, x);
+  simd::gemm_add(out, w.fc_1, b);
   return out;
 }
 
@@ -401,7 +409,7 @@ class NdfNetwork {
         }
       }
       const auto g = graph.leftCols(columns);
-      const MatrixXf feat = w_.conv_pos_feat * g;
+      const MatrixXf feat = w_.conv_pos_feat * g;  // K = 3: Eigen's product is as fast as the kernel
       const MatrixXf dir = w_.conv_pos_dir * g;
       const MatrixXf act = detail::vn_leaky_relu(feat, dir);
       for (Eigen::Index li = 0; li < count; ++li) {
@@ -411,7 +419,7 @@ class NdfNetwork {
       }
     }
 
-    MatrixXf net = w_.fc_pos * conv_pooled;  // [2C, 3N]
+    MatrixXf net = detail::product(w_.fc_pos, conv_pooled);  // [2C, 3N]
     net = detail::vn_resnet_block(w_.blocks[0], net);
     MatrixXf concat(2 * c, 3 * n);
     for (int b = 1; b < kEncoderBlocks; ++b) {
