@@ -134,6 +134,11 @@ struct NdfWeights {
         throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + t.name + "' has an implausible width");
       return static_cast<int>(t.shape[axis]);
     };
+    // Every parameter present first, named in state-dict order (before any width is read from one of them).
+    for (const auto& name : names)
+      if (!file.contains(name))
+        throw FileError("nodtamp: safetensors file '" + file.source() + "': missing tensor '" + name +
+                        "' (a parameter of VNNOccNet with the pointnet encoder)");
     // The widths come from tensors whose shape cannot be read the wrong way round (conv_pos has 3 columns, z_in is
     // square, fc_in.bias is a vector), so that a transposed matrix is reported as transposed, not as a wrong width.
     NdfWeights w;
