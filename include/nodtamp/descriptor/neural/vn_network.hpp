@@ -163,7 +163,11 @@ struct NdfWeights {
         throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + name + "' has shape " +
                         io::shape_string(shape) + ", expected [" + std::to_string(rows) + ", " + std::to_string(cols) +
                         "] (it is transposed: PyTorch's Linear stores [out, in])");
-      return file.matrix<float>(name, rows, cols);
+      // Non-finite weights would silently poison every descriptor; a file holding them is malformed.
+      auto matrix = file.matrix<float>(name, rows, cols);
+      if (!matrix.allFinite())
+        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + name + "' holds NaN or inf");
+      return matrix;
     };
     w.conv_pos_feat = m("encoder.conv_pos.map_to_feat.weight", c, 3);
     w.conv_pos_dir = m("encoder.conv_pos.map_to_dir.weight", c, 3);
@@ -192,38 +196,6 @@ struct NdfWeights {
     }
     w.fc_out = m("decoder.fc_out.weight", 1, h);
     w.fc_out_bias = m("decoder.fc_out.bias", 1, -1)(0, 0);
-    // Non-finite weights would silently poison every descriptor; a file holding them is malformed.
-    const auto check = [&](const auto& mat, const std::string& name) {
-      if (!mat.allFinite())
-        throw FileError("nodtamp: NDF weights '" + file.source() + "': tensor '" + name + "' holds NaN or inf");
-    };
-    check(w.conv_pos_feat, "encoder.conv_pos.map_to_feat.weight");
-    check(w.conv_pos_dir, "encoder.conv_pos.map_to_dir.weight");
-    check(w.fc_pos, "encoder.fc_pos.map_to_feat.weight");
-    for (int b = 0; b < kEncoderBlocks; ++b) {
-      const std::string p = "encoder.block_" + std::to_string(b) + ".";
-      const auto& blk = w.blocks[static_cast<std::size_t>(b)];
-      check(blk.actvn_0_dir, p + "actvn_0.map_to_dir.weight");
-      check(blk.fc_0, p + "fc_0.map_to_feat.weight");
-      check(blk.actvn_1_dir, p + "actvn_1.map_to_dir.weight");
-      check(blk.fc_1, p + "fc_1.map_to_feat.weight");
-      check(blk.shortcut, p + "shortcut.map_to_feat.weight");
-    }
-    check(w.actvn_c_dir, "encoder.actvn_c.map_to_dir.weight");
-    check(w.fc_c, "encoder.fc_c.map_to_feat.weight");
-    check(w.z_in, "decoder.z_in.map_to_feat.weight");
-    check(w.fc_in, "decoder.fc_in.weight");
-    check(w.fc_in_bias, "decoder.fc_in.bias");
-    for (int b = 0; b < kDecoderBlocks; ++b) {
-      const std::string p = "decoder.block" + std::to_string(b) + ".";
-      const auto& blk = w.decoder_blocks[static_cast<std::size_t>(b)];
-      check(blk.fc_0, p + "fc_0.weight");
-      check(blk.fc_0_bias, p + "fc_0.bias");
-      check(blk.fc_1, p + "fc_1.weight");
-      check(blk.fc_1_bias, p + "fc_1.bias");
-    }
-    check(w.fc_out, "decoder.fc_out.weight");
-    if (!std::isfinite(w.fc_out_bias)) check(Eigen::VectorXf::Constant(1, w.fc_out_bias), "decoder.fc_out.bias");
     return w;
   }
 
