@@ -128,6 +128,26 @@ TEST(RrtConnect, TabletopPointCloudSuccessRate) {
   EXPECT_GE(solved, 9);
 }
 
+TEST(RrtConnect, SimplificationKeepsToItsStateBudget) {
+  const auto scene = tabletop();
+  int exhausted = 0;
+  for (int seed = 0; seed < 10; ++seed) {
+    motion::RrtConnectSettings settings;
+    settings.seed = 200 + seed;
+    settings.time_limit_s = 5.0;
+    settings.simplification.max_state_checks = 50;  // far below what shortcutting this detour costs
+    const auto r = motion::rrt_connect(scene.robot(), scene, tabletop_start(), tabletop_goal(), settings);
+    ASSERT_TRUE(r.solved()) << r.message;
+    expect_valid_path(scene, r.path, tabletop_start(), tabletop_goal());
+    EXPECT_LE(r.stats.path_length, r.stats.raw_path_length + 1e-9);
+    EXPECT_LE(r.stats.simplify_state_checks, r.stats.state_checks);
+    // The budget is checked before each shortcut's checks start: one shortcut's three checks may finish past it.
+    EXPECT_LT(r.stats.simplify_state_checks, 50u + 3u * 2000u);
+    exhausted += r.stats.simplify_budget_exhausted;
+  }
+  EXPECT_GE(exhausted, 8);
+}
+
 TEST(RrtConnect, PlanarArmAroundAPost) {
   using Arm = robot::PlanarArm<3>;
   collision::SceneSettings scene_settings;

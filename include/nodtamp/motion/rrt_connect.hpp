@@ -48,16 +48,18 @@ struct RrtConnectSettings {
   double range = 0.0;                  ///< longest tree edge (joint-space L2); 0: default_range(robot)
   double edge_resolution = 1.0 / 32.0; ///< motion checks sample every this much joint-space distance
   int max_iterations = 100000;         ///< tree-growing iterations (one extend + one connect each)
-  double time_limit_s = 1.0;           ///< wall clock for the search (simplification is not counted)
+  double time_limit_s = 1.0;           ///< wall clock for the search (simplification has its own budget)
   std::uint64_t seed = 0;              ///< seeds sampling and simplification
   bool simplify = true;                ///< shortcut and smooth the raw path
-  SimplifySettings simplification{};
+  SimplifySettings simplification{};   ///< its own budget: simplification.max_state_checks, .time_limit_s
 };
 
 struct PlanStats {
   int iterations = 0;
   std::uint64_t state_checks = 0;   ///< states checked by motion checks (all of them, search and simplification)
-  std::uint64_t motion_checks = 0;  ///< motion_valid calls
+  std::uint64_t motion_checks = 0;  ///< motion_valid calls (of the search)
+  std::uint64_t simplify_state_checks = 0;  ///< the part of state_checks spent by simplification
+  bool simplify_budget_exhausted = false;   ///< simplification stopped at its budget (the path is valid, less short)
   std::size_t start_tree_nodes = 0, goal_tree_nodes = 0;
   double search_time_s = 0.0, simplify_time_s = 0.0, total_time_s = 0.0;
   double raw_path_length = 0.0;     ///< joint-space length before simplification
@@ -156,6 +158,7 @@ PlanResult<typename R::Configuration> rrt_connect(const R& robot, const C& check
   if (!(settings.range >= 0.0) || !std::isfinite(settings.range)) detail::fail("RrtConnectSettings.range must be >= 0");
   if (settings.max_iterations < 1) detail::fail("RrtConnectSettings.max_iterations must be >= 1");
   if (!(settings.time_limit_s > 0.0)) detail::fail("RrtConnectSettings.time_limit_s must be positive");
+  if (settings.simplify) validate(settings.simplification);
   if (start.size() != robot.dof()) detail::fail("planner start " + detail_rrt::limits_violation(robot, start));
   if (goals.empty()) detail::fail("planner needs at least one goal configuration");
   for (const auto& g : goals)
@@ -266,10 +269,10 @@ PlanResult<typename R::Configuration> rrt_connect(const R& robot, const C& check
   }
   stats.raw_path_length = path_length(raw);
   if (settings.simplify && raw.size() > 2) {
-    std::uint64_t states = 0;
-    shortcut_path(checker, raw, h, settings.simplification, rng, states);
-    smooth_path(checker, raw, h, settings.simplification, states);
-    stats.state_checks += states;
+    const SimplifyReport report = simplify_path(checker, raw, h, settings.simplification, rng);
+    stats.state_checks += report.states;
+    stats.simplify_state_checks = report.states;
+    stats.simplify_budget_exhausted = report.budget_exhausted;
   }
   stats.path_length = path_length(raw);
   stats.simplify_time_s = std::chrono::duration<double>(Clock::now() - t_search).count();
