@@ -110,6 +110,10 @@ class SphereCloud {
   static constexpr int kFree = 0, kCollides = 1, kUnknown = 2;
 
   int grid_verdict(const Eigen::Vector3d& c, double reach) const {
+    // Far from the points' bounding box: free without touching the grid (a few flops against a likely cache miss;
+    // a scene holds several clouds and most of them are far from most links).
+    const Eigen::Vector3d gap = (lo_ - c).cwiseMax(c - hi_).cwiseMax(0.0);
+    if (gap.squaredNorm() > reach * reach) return kFree;
     const double fx = (c.x() - grid_origin_.x()) * inv_h_;
     const double fy = (c.y() - grid_origin_.y()) * inv_h_;
     const double fz = (c.z() - grid_origin_.z()) * inv_h_;
@@ -121,10 +125,7 @@ class SphereCloud {
       if (d + band_ <= reach) return kCollides;
       return kUnknown;
     }
-    // Outside the grid: compare with the distance to the bounding box of the points.
-    const Eigen::Vector3d gap = (lo_ - c).cwiseMax(c - hi_).cwiseMax(0.0);
-    if (gap.squaredNorm() > reach * reach) return kFree;
-    return kUnknown;
+    return kUnknown;  // outside the grid, within reach of the bounding box (or NaN): the exact scan decides
   }
 
   bool exact_scan(const Eigen::Vector3d& c, double reach) const {
