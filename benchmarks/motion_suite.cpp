@@ -3,9 +3,11 @@
 // problem: points, scene build time, solved, median and p95 plan time, the search's and simplification's medians,
 // state checks, and how many paths an independent checker (testing::path_clearance: brute force over the surface
 // points at 1 mm sphere steps) finds penetrating a point by more than 1 micron. Then one summary row per family and
-// configuration. Times are thread CPU time (the machines are shared).
+// configuration. Times are thread CPU time (the machines are shared). The "holding" configuration plans with a
+// cylinder of points held between the fingers (bench::hold_object), as every transit with an object does; problems
+// whose start or goal the held object makes invalid are skipped (the solved column counts the planned ones).
 //
-// Usage: motion_suite [seeds=10] [problems_per_family=10] [configurations=default,search,joint,boxes]
+// Usage: motion_suite [seeds=10] [problems_per_family=10] [configurations=default,search,joint,boxes,holding]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -43,6 +45,7 @@ struct Configuration {
   bool clouds = true;      ///< obstacles as surface clouds (else exact boxes)
   bool simplify = true;
   double max_sphere_step = collision::SceneSettings{}.max_sphere_step;
+  bool holding = false;    ///< a held object between the fingers
 };
 
 struct Totals {
@@ -58,14 +61,15 @@ int main(int argc, char** argv) {
   std::vector<Configuration> all = {{"default", true, true, 0.01},
                                     {"search", true, false, 0.01},
                                     {"joint", true, true, 0.0},
-                                    {"boxes", false, true, 0.01}};
+                                    {"boxes", false, true, 0.01},
+                                    {"holding", true, true, 0.01, true}};
   std::vector<Configuration> configurations;
   if (argc > 3) {
     std::stringstream list(argv[3]);
     for (std::string item; std::getline(list, item, ',');) {
       const auto it = std::find_if(all.begin(), all.end(), [&](const Configuration& c) { return c.name == item; });
       if (it == all.end()) {
-        std::fprintf(stderr, "motion_suite: unknown configuration '%s' (default, search, joint, boxes)\n", item.c_str());
+        std::fprintf(stderr, "motion_suite: unknown configuration '%s' (default, search, joint, boxes, holding)\n", item.c_str());
         return 2;
       }
       configurations.push_back(*it);
@@ -87,8 +91,12 @@ int main(int argc, char** argv) {
         collision::SceneSettings settings;
         settings.max_sphere_step = config.max_sphere_step;
         const double t0 = thread_seconds();
-        const auto scene = bench::suite_scene(problem, config.clouds, settings);
+        auto scene = bench::suite_scene(problem, config.clouds, settings);
         const double build_ms = (thread_seconds() - t0) * 1e3;
+        if (config.holding) {
+          bench::hold_object(scene);
+          if (!scene.valid(problem.start) || !scene.valid(problem.goal)) continue;
+        }
         Eigen::Matrix3Xd all_points(3, 0);
         for (const auto& b : problem.boxes) {
           const Eigen::Matrix3Xd p = bench::surface_points(b, bench::kSuitePointSpacing);

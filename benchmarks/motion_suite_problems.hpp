@@ -84,6 +84,35 @@ inline collision::Scene<robot::PandaArm> suite_scene(const SuiteProblem& p, bool
   return scene;
 }
 
+/// Puts a held object between the fingers, as a transit after a grasp has it: a closed cylinder of points (3 cm
+/// radius, 8 cm tall, kSuitePointSpacing apart) at the tool frame, the fingers allowed to touch it, and the allowance
+/// entries a grasp leaves in a scene (held-object contact with the support it was lifted from, here absent).
+inline void hold_object(collision::Scene<robot::PandaArm>& scene) {
+  std::vector<Eigen::Vector3d> points;
+  const double radius = 0.03, height = 0.08;
+  const int around = static_cast<int>(std::ceil(2.0 * M_PI * radius / kSuitePointSpacing));
+  const int up = static_cast<int>(std::ceil(height / kSuitePointSpacing));
+  for (int k = 0; k <= up; ++k)
+    for (int a = 0; a < around; ++a) {
+      const double t = 2.0 * M_PI * a / around;
+      points.emplace_back(radius * std::cos(t), radius * std::sin(t), height * k / up - 0.5 * height);
+    }
+  for (double z : {-0.5 * height, 0.5 * height})
+    for (double x = -radius; x <= radius; x += kSuitePointSpacing)
+      for (double y = -radius; y <= radius; y += kSuitePointSpacing)
+        if (x * x + y * y < radius * radius) points.emplace_back(x, y, z);
+  Eigen::Matrix3Xd object(3, static_cast<Eigen::Index>(points.size()));
+  for (std::size_t i = 0; i < points.size(); ++i) object.col(static_cast<Eigen::Index>(i)) = points[i];
+  // The cylinder's axis along the tool's approach axis, from 2 cm behind the tool point (between the fingertips,
+  // which may touch it) to 6 cm beyond it.
+  se3::Pose hand_T_object = robot::PandaArm::hand_T_tool();
+  hand_T_object.translation() += hand_T_object.linear() * Eigen::Vector3d(0.0, 0.0, 0.5 * height - 0.02);
+  scene.attach("held", object, kSuitePointRadius, robot::PandaArm::kHand, hand_T_object, robot::PandaArm::finger_links());
+  scene.allow_contact("held", robot::PandaArm::kLeftFinger);
+  scene.allow_contact("held", robot::PandaArm::kRightFinger);
+  scene.allow_held_contact("held", "support");
+}
+
 namespace detail_suite {
 
 inline collision::Box make_box(const Eigen::Vector3d& center, const Eigen::Vector3d& half, double yaw = 0.0) {

@@ -516,3 +516,95 @@ TEST(Scene, AFailingCallLeavesTheSceneAsItWas) {
   changed.attach_cloud("blocks", PandaArm::ready(), PandaArm::kHand);
   EXPECT_NE(observe(changed, probes), before);
 }
+
+TEST(Scene, HeldAllowancesHoldWhicheverOrderTheyAreSet) {
+  // The allowances of a held object are kept by name and resolved to link and obstacle indices when the scene
+  // changes: set before or after the obstacles and the grasp, with obstacles removed and added in between (which
+  // moves the others' indices), the answers must be those of the scene set up in one order.
+  std::mt19937_64 rng(8);
+  const Eigen::Matrix3Xd blocks = block_cloud({0.35, -0.3, 0.0}, {0.6, 0.3, 0.4}, 600, rng);
+  const Eigen::Matrix3Xd other = block_cloud({-0.6, -0.3, 0.2}, {-0.35, 0.3, 0.6}, 300, rng);
+  // A tall "cup" from 15 cm behind the tool point (reaching the hand and link 7) to 5 cm beyond it.
+  Eigen::Matrix3Xd cup(3, 120);
+  for (int i = 0; i < 120; ++i) cup.col(i) = Eigen::Vector3d(0.04 * std::cos(0.7 * i), 0.04 * std::sin(0.7 * i), -0.15 + 0.2 * i / 119.0);
+  se3::Pose world_T_table = se3::Pose::Identity();
+  world_T_table.translation() = Eigen::Vector3d(0.5, 0.0, -0.03);
+  auto add_obstacles = [&](Scene<PandaArm>& s) {
+    s.add_cloud("blocks", blocks, 0.01);
+    s.add_box("table", world_T_table, Eigen::Vector3d(0.35, 0.6, 0.02));
+    s.add_sphere("ball", Eigen::Vector3d(-0.4, 0.3, 0.9), 0.15);
+    s.add_cloud("other", other, 0.01);
+  };
+  auto grasp = [&](Scene<PandaArm>& s) { s.attach("cup", cup, 0.004, PandaArm::kHand, PandaArm::hand_T_tool()); };
+  auto allow = [&](Scene<PandaArm>& s) {
+    for (int link : {PandaArm::kLink7, PandaArm::kLeftFinger, PandaArm::kRightFinger}) s.allow_contact("cup", link);
+    s.allow_held_contact("cup", "table");
+    s.allow_held_contact("cup", "ball");
+    s.set_held_overlap("cup", "blocks", 0.03);
+  };
+  // Probes where the arm alone is clear, most of them with the held object against an obstacle: there the
+  // allowances decide.
+  Scene<PandaArm> arm_only{PandaArm{}}, held_touches{PandaArm{}};
+  add_obstacles(arm_only);
+  add_obstacles(held_touches);
+  grasp(held_touches);
+  for (int link : {PandaArm::kLink7, PandaArm::kLeftFinger, PandaArm::kRightFinger}) held_touches.allow_contact("cup", link);
+  Rng qrng(5);
+  std::vector<Q> probes;
+  for (int tries = 0; probes.size() < 400 && tries < 200000; ++tries) {
+    const Q q = arm_only.robot().random_configuration(qrng);
+    if (!arm_only.valid(q)) continue;
+    const auto contact = held_touches.first_contact(q);
+    if (probes.size() < 100 || (contact && contact->kind == collision::Contact::Kind::kAttachedObstacle)) probes.push_back(q);
+  }
+  ASSERT_EQ(probes.size(), 400u);
+  auto answers = [&](const Scene<PandaArm>& s) {
+    std::vector<std::string> out;
+    for (const Q& q : probes) {
+      const auto contact = s.first_contact(q);
+      out.push_back(contact ? contact->describe() : "valid");
+    }
+    return out;
+  };
+  auto differences = [](const std::vector<std::string>& a, const std::vector<std::string>& b) {
+    int n = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) n += a[i] != b[i];
+    return n;
+  };
+
+  Scene<PandaArm> in_order{PandaArm{}};
+  add_obstacles(in_order);
+  grasp(in_order);
+  allow(in_order);
+  const auto expected = answers(in_order);
+
+  Scene<PandaArm> allowances_first{PandaArm{}};
+  allow(allowances_first);
+  add_obstacles(allowances_first);
+  grasp(allowances_first);
+  EXPECT_EQ(differences(answers(allowances_first), expected), 0);
+
+  Scene<PandaArm> reshuffled{PandaArm{}};
+  grasp(reshuffled);
+  reshuffled.add_sphere("ghost", Eigen::Vector3d(0.0, 0.0, 2.0), 0.1);
+  reshuffled.add_box("crate", se3::Pose::Identity(), Eigen::Vector3d(0.01, 0.01, 0.01));
+  allow(reshuffled);
+  reshuffled.add_cloud("other", other, 0.01);  // before "blocks" now: the clouds' order differs
+  add_obstacles(reshuffled);                   // replaces "other", which moves it behind "blocks"
+  reshuffled.allow_contact("cup", PandaArm::kLink0 + 3);
+  reshuffled.allow_contact("cup", PandaArm::kLink0 + 3, false);
+  reshuffled.remove("ghost");  // last: the table and the ball move to index 0 of their kinds
+  reshuffled.remove("crate");
+  EXPECT_EQ(differences(answers(reshuffled), expected), 0);
+
+  // Each kind of allowance changes answers here (the comparisons above can fail).
+  Scene<PandaArm> no_link_allowance = in_order;
+  no_link_allowance.allow_contact("cup", PandaArm::kLink7, false);
+  EXPECT_GT(differences(answers(no_link_allowance), expected), 10);
+  Scene<PandaArm> no_pair_allowance = in_order;
+  no_pair_allowance.allow_held_contact("cup", "table", false);
+  EXPECT_GT(differences(answers(no_pair_allowance), expected), 10);
+  Scene<PandaArm> no_overlap = in_order;
+  no_overlap.set_held_overlap("cup", "blocks", 0.0);
+  EXPECT_GT(differences(answers(no_overlap), expected), 10);
+}

@@ -162,7 +162,9 @@ class Scene {
     for (auto& entry : clouds_) entry.overlap.resize(num_links_, 0.0);
     for (auto& entry : boxes_) entry.allowed.resize(num_links_, 0);
     for (auto& entry : spheres_) entry.allowed.resize(num_links_, 0);
+    for (auto& a : attached_) a.allowed.resize(num_links_, 0);
     estimate_lever_arms();
+    resolve_held_allowances();
   }
   /// Sets the gap between the fingers, for robots that have one (robot::PandaArm).
   void set_finger_opening(double opening)
@@ -184,11 +186,13 @@ class Scene {
     if (!cloud) detail::fail("add_cloud: the cloud for '" + name + "' is null");
     remove(name);
     clouds_.push_back({name, std::move(cloud), allowed_mask(name), overlap_mask(name)});
+    resolve_held_allowances();
   }
   void add_box(const std::string& name, const Box& box) {
     require_box(box, "box '" + name + "'");
     remove(name);
     boxes_.push_back({name, box, BoxQuery(box), allowed_mask(name)});
+    resolve_held_allowances();
   }
   void add_box(const std::string& name, const se3::Pose& world_T_box, const Eigen::Vector3d& half_extents) {
     add_box(name, Box{world_T_box, half_extents});
@@ -198,12 +202,17 @@ class Scene {
     remove(name);
     spheres_.push_back({name, Sphere{center, radius}, allowed_mask(name)});
     rebuild_sphere_arrays();
+    resolve_held_allowances();
   }
   /// Removes the obstacle of that name, of any kind; false when there was none.
   bool remove(const std::string& name) {
-    if (erase_named(clouds_, name) || erase_named(boxes_, name)) return true;
+    if (erase_named(clouds_, name) || erase_named(boxes_, name)) {
+      resolve_held_allowances();
+      return true;
+    }
     if (!erase_named(spheres_, name)) return false;
     rebuild_sphere_arrays();
+    resolve_held_allowances();
     return true;
   }
   bool contains(const std::string& name) const {
@@ -236,6 +245,7 @@ class Scene {
     apply(boxes_);
     apply(spheres_);
     rebuild_sphere_arrays();
+    resolve_held_allowances();
   }
   /// Lets robot `link` overlap the obstacle cloud `name` by up to `depth` metres before it counts as a contact: the
   /// link's spheres are tested against that cloud with their radius less depth (what is left below zero comes off
@@ -277,6 +287,7 @@ class Scene {
     Attachment a = make_attachment(name, object_points, radius, link, link_T_object, allowed_links);
     detach(name);
     attached_.push_back(std::move(a));
+    resolve_held_allowances();
   }
   /// The grasp step: removes the obstacle cloud `name` from the world and attaches it to `link`, where the robot
   /// is at configuration q (the cloud keeps its points and radius; the object frame is the link frame).
@@ -292,6 +303,7 @@ class Scene {
     remove(name);  // nothing below throws (but for memory)
     detach(name);
     attached_.push_back(std::move(a));
+    resolve_held_allowances();
   }
   /// Drops a held object (it leaves the scene); false when nothing of that name was held.
   bool detach(const std::string& name) { return erase_named(attached_, name); }
@@ -391,11 +403,17 @@ class Scene {
     se3::Pose link_T_object = se3::Pose::Identity();
     Eigen::Matrix3Xd object_points;
     double radius = 0.0;
-    std::vector<char> allowed;                  ///< robot links it may touch
+    std::vector<char> allowed;                  ///< robot links it may touch (its own, attach's allowed_links)
     std::vector<Eigen::Vector3d> cover_center;  ///< link frame
     std::vector<double> cover_radius;
     Eigen::Vector3d bound_center = Eigen::Vector3d::Zero();  ///< link frame
     double bound_radius = 0.0;
+    // The allowances by name resolved to indices (resolve_held_allowances, after every change of the scene), so
+    // that a check reads no map: per robot link, allowed by `allowed` or allow_contact; per obstacle of each kind
+    // (in the order of spheres_, boxes_, clouds_), the overlap set_held_overlap allows (m), or < 0 where
+    // allow_held_contact lets it touch.
+    std::vector<char> link_allowed;
+    std::vector<double> sphere_overlap, box_overlap, cloud_overlap;
   };
   struct Workspace {
     std::vector<se3::Pose> link_poses;
@@ -403,9 +421,7 @@ class Scene {
     std::vector<Eigen::Vector3d> centers;         ///< robot sphere centres, world frame (valid where ready)
     std::vector<char> centers_ready;              ///< per link: centres computed for this configuration
     std::vector<Eigen::Vector3d> bound_centers;   ///< link bound centres, world frame
-    std::vector<Eigen::Vector3d> attached_centers;
-    /// Per obstacle, for the held object being checked: the overlap allowed (m), or < 0 where contact is allowed.
-    std::vector<double> sphere_overlap, box_overlap, cloud_overlap;
+    std::vector<Eigen::Vector3d> attached_centers;  ///< cover sphere centres of the held object checked, world frame
   };
   /// A held object, validated (throws InvalidArgument naming what is wrong) and covered, not yet in the scene.
   Attachment make_attachment(const std::string& name, const Eigen::Matrix3Xd& object_points, double radius, int link,
@@ -736,15 +752,21 @@ class Scene {
       const Eigen::Matrix3d& Rl = ws.frames[a.link].R;
       const Eigen::Vector3d& tl = ws.frames[a.link].t;
       const Eigen::Vector3d bound_c = Rl * a.bound_center + tl;
-      ws.attached_centers.resize(a.cover_center.size());
-      for (std::size_t i = 0; i < a.cover_center.size(); ++i) ws.attached_centers[i] = Rl * a.cover_center[i] + tl;
+      // The cover spheres move to the world frame only when the bound meets something: mostly it does not.
+      bool attached_ready = false;
+      auto ensure_attached_centers = [&] {
+        if (attached_ready) return;
+        attached_ready = true;
+        ws.attached_centers.resize(a.cover_center.size());
+        for (std::size_t i = 0; i < a.cover_center.size(); ++i) ws.attached_centers[i] = Rl * a.cover_center[i] + tl;
+      };
       const int own_link = a.link;
-      if (any_obstacle) held_overlaps(a.name, ws);
-      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius + pad, ws)) {
+      if (any_obstacle && !bound_clear_attached(bound_c, a.bound_radius + pad, a)) {
+        ensure_attached_centers();
         for (std::size_t i = 0; i < a.cover_center.size(); ++i) {
           std::string* name = nullptr;
           if constexpr (kReport) name = &out->obstacle;
-          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i] + pad, ws, name)) {
+          if (attached_hits_obstacles<kReport>(ws.attached_centers[i], a.cover_radius[i] + pad, a, name)) {
             if constexpr (kReport) {
               out->kind = Contact::Kind::kAttachedObstacle;
               out->link = own_link;
@@ -756,13 +778,14 @@ class Scene {
         }
       }
       for (int l : links_with_spheres_) {
-        if (a.allowed[l] || contact_allowed(a.name, l)) continue;
+        if (a.link_allowed[l]) continue;
         const double reach = a.bound_radius + bound_radius_[l];
         if ((bound_c - ws.bound_centers[l]).squaredNorm() > reach * reach) continue;
         ensure_centers(l);
         for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
           const double reach_i = a.bound_radius + radius_[i];
           if ((bound_c - ws.centers[i]).squaredNorm() > reach_i * reach_i) continue;
+          ensure_attached_centers();
           for (std::size_t k = 0; k < a.cover_center.size(); ++k) {
             const double r2 = a.cover_radius[k] + radius_[i];
             if ((ws.attached_centers[k] - ws.centers[i]).squaredNorm() <= r2 * r2) {
@@ -808,32 +831,41 @@ class Scene {
     return false;
   }
 
-  /// The pair allowances and overlaps of held object `held` against every obstacle, looked up once per check.
-  void held_overlaps(const std::string& held, Workspace& ws) const {
-    auto fill = [&](const auto& entries, std::vector<double>& out) {
-      out.resize(entries.size());
-      for (std::size_t k = 0; k < entries.size(); ++k)
-        out[k] = pair_allowed(held, entries[k].name) ? -1.0 : held_overlap(held, entries[k].name);
-    };
-    fill(spheres_, ws.sphere_overlap);
-    fill(boxes_, ws.box_overlap);
-    fill(clouds_, ws.cloud_overlap);
+  /// Resolves every held object's allowances by name (allow_contact, allow_held_contact, set_held_overlap) to
+  /// the indices of today's links and obstacles. Every modifier that changes obstacles, held objects or
+  /// allowances calls it last.
+  void resolve_held_allowances() {
+    for (auto& a : attached_) {
+      a.link_allowed = a.allowed;
+      a.link_allowed.resize(static_cast<std::size_t>(num_links_), 0);
+      if (const auto it = allowed_.find(a.name); it != allowed_.end())
+        for (int l : it->second)
+          if (l < num_links_) a.link_allowed[static_cast<std::size_t>(l)] = 1;
+      auto fill = [&](const auto& entries, std::vector<double>& out) {
+        out.resize(entries.size());
+        for (std::size_t k = 0; k < entries.size(); ++k)
+          out[k] = pair_allowed(a.name, entries[k].name) ? -1.0 : held_overlap(a.name, entries[k].name);
+      };
+      fill(spheres_, a.sphere_overlap);
+      fill(boxes_, a.box_overlap);
+      fill(clouds_, a.cloud_overlap);
+    }
   }
 
   /// The bound sphere (c, r) of a held object misses every obstacle it may not touch (overlaps ignored: the bound
   /// test stays conservative).
-  bool bound_clear_attached(const Eigen::Vector3d& c, double r, const Workspace& ws) const {
+  bool bound_clear_attached(const Eigen::Vector3d& c, double r, const Attachment& held) const {
     for (std::size_t k = 0; k < spheres_.size(); ++k) {
-      if (ws.sphere_overlap[k] < 0.0) continue;
+      if (held.sphere_overlap[k] < 0.0) continue;
       const double reach = r + spheres_[k].sphere.radius;
       if ((c - spheres_[k].sphere.center).squaredNorm() <= reach * reach) return false;
     }
     for (std::size_t k = 0; k < boxes_.size(); ++k) {
-      if (ws.box_overlap[k] < 0.0) continue;
+      if (held.box_overlap[k] < 0.0) continue;
       if (boxes_[k].query.intersects_sphere(c, r)) return false;
     }
     for (std::size_t k = 0; k < clouds_.size(); ++k) {
-      if (ws.cloud_overlap[k] < 0.0) continue;
+      if (held.cloud_overlap[k] < 0.0) continue;
       if (!clouds_[k].cloud->surely_free(c, r)) return false;
     }
     return true;
@@ -841,25 +873,25 @@ class Scene {
 
   /// One cover sphere (c, r) of a held object against the obstacles, less the overlap allowed for each.
   template <bool kReport>
-  bool attached_hits_obstacles(const Eigen::Vector3d& c, double r, const Workspace& ws, std::string* obstacle) const {
+  bool attached_hits_obstacles(const Eigen::Vector3d& c, double r, const Attachment& held, std::string* obstacle) const {
     for (std::size_t k = 0; k < spheres_.size(); ++k) {
-      if (ws.sphere_overlap[k] < 0.0) continue;
-      const double reach = r + spheres_[k].sphere.radius - ws.sphere_overlap[k];
+      if (held.sphere_overlap[k] < 0.0) continue;
+      const double reach = r + spheres_[k].sphere.radius - held.sphere_overlap[k];
       if (reach > 0.0 && (c - spheres_[k].sphere.center).squaredNorm() <= reach * reach) {
         if constexpr (kReport) *obstacle = spheres_[k].name;
         return true;
       }
     }
     for (std::size_t k = 0; k < boxes_.size(); ++k) {
-      if (ws.box_overlap[k] < 0.0) continue;
-      if (boxes_[k].query.intersects_sphere(c, std::max(r - ws.box_overlap[k], 0.0))) {
+      if (held.box_overlap[k] < 0.0) continue;
+      if (boxes_[k].query.intersects_sphere(c, std::max(r - held.box_overlap[k], 0.0))) {
         if constexpr (kReport) *obstacle = boxes_[k].name;
         return true;
       }
     }
     for (std::size_t k = 0; k < clouds_.size(); ++k) {
-      if (ws.cloud_overlap[k] < 0.0) continue;
-      const double query_radius = r - ws.cloud_overlap[k];
+      if (held.cloud_overlap[k] < 0.0) continue;
+      const double query_radius = r - held.cloud_overlap[k];
       if (query_radius + clouds_[k].cloud->radius() > 0.0 && clouds_[k].cloud->collides(c, query_radius)) {
         if constexpr (kReport) *obstacle = clouds_[k].name;
         return true;
@@ -874,6 +906,7 @@ class Scene {
   void allow_held_contact(const std::string& held, const std::string& obstacle, bool allowed = true) {
     if (allowed) held_allowed_.insert({held, obstacle});
     else held_allowed_.erase({held, obstacle});
+    resolve_held_allowances();
   }
 
   /// Lets the held object `held` overlap the obstacle `obstacle` by up to `depth` metres before it counts as a
@@ -887,6 +920,7 @@ class Scene {
       detail::fail("set_held_overlap: depth for '" + held + "' against '" + obstacle + "' must be >= 0 and finite");
     if (depth > 0.0) held_overlap_[{held, obstacle}] = depth;
     else held_overlap_.erase({held, obstacle});
+    resolve_held_allowances();
   }
   /// The overlap set_held_overlap allows between `held` and `obstacle` (0 when none was set).
   double held_overlap(const std::string& held, const std::string& obstacle) const {
