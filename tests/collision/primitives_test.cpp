@@ -1,5 +1,6 @@
 // Box-box intersection (the separating axis test) against FCL's box-box collision on random pairs, and its
-// invariances: symmetry, rigid motions of both boxes, a box and itself.
+// invariances: symmetry, rigid motions of both boxes, a box and itself. Sphere-box queries against FCL's
+// sphere-box distance, at radii just inside and outside it.
 #include <gtest/gtest.h>
 
 #include <fcl/fcl.h>
@@ -81,4 +82,29 @@ TEST(BoxesIntersect, SymmetricAndInvariantUnderRigidMotions) {
   EXPECT_TRUE(collision::boxes_intersect(a, b));
 }
 
+TEST(BoxQuery, SphereQueriesAgreeWithFclDistanceOnBothSidesOfIt) {
+  // Centres near and far (the circumscribed-ball shortcut decides the far ones), radii 1e-6 m either side of FCL's
+  // distance: inside must hit, outside must miss; touching spheres (distance 0) hit at any radius.
+  Rng rng(17);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  int far = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const collision::Box box = random_box(rng, 0.1);
+    const collision::BoxQuery query(box);
+    const Eigen::Vector3d c(u(rng), u(rng), u(rng));
+    const fcl::CollisionObjectd ob(std::make_shared<fcl::Boxd>(2.0 * box.half_extents), box.world_T_box.linear(),
+                                   box.world_T_box.translation());
+    const fcl::CollisionObjectd os(std::make_shared<fcl::Sphered>(1e-9), Eigen::Matrix3d::Identity(), c);
+    fcl::DistanceRequestd request;
+    request.enable_nearest_points = false;
+    fcl::DistanceResultd result;
+    const double distance = std::max(fcl::distance(&ob, &os, request, result) + 1e-9, 0.0);
+    far += (c - box.world_T_box.translation()).norm() > 0.3;
+    EXPECT_TRUE(query.intersects_sphere(c, distance + 1e-6)) << k << " distance " << distance;
+    if (distance > 2e-6) EXPECT_FALSE(query.intersects_sphere(c, distance - 1e-6)) << k << " distance " << distance;
+  }
+  EXPECT_GT(far, 500);  // both branches ran
+}
+
 }  // namespace
+

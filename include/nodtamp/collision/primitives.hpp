@@ -44,15 +44,22 @@ struct BoxQuery {
   Eigen::Matrix3d box_R_world;
   Eigen::Vector3d world_p_box;
   Eigen::Vector3d half_extents;
+  double circumradius;  ///< |half_extents|: the box lies in the ball of this radius about world_p_box
 
   explicit BoxQuery(const Box& b)
       : box_R_world(b.world_T_box.linear().transpose()),
         world_p_box(b.world_T_box.translation()),
-        half_extents(b.half_extents) {}
+        half_extents(b.half_extents),
+        circumradius(b.half_extents.norm()) {}
 
   /// |c - closest point of the box|^2 <= r^2.
   bool intersects_sphere(const Eigen::Vector3d& world_c, double r) const {
-    const Eigen::Vector3d box_c = box_R_world * (world_c - world_p_box);
+    // Outside the box's circumscribed ball grown by r: a miss, for a few flops instead of a rotation (most
+    // sphere-box pairs a planner tests are far apart).
+    const Eigen::Vector3d offset = world_c - world_p_box;
+    const double reach = r + circumradius;
+    if (offset.squaredNorm() > reach * reach) return false;
+    const Eigen::Vector3d box_c = box_R_world * offset;
     const Eigen::Vector3d excess = (box_c.cwiseAbs() - half_extents).cwiseMax(0.0);
     return excess.squaredNorm() <= r * r;
   }
