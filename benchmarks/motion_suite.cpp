@@ -1,13 +1,18 @@
 // The motion planner on a seeded problem set (motion_suite_problems.hpp: tabletop and shelf families, every
 // obstacle a box given as a surface cloud or as the exact box), each problem planned from several seeds. Prints per
 // problem: points, scene build time, solved, median and p95 plan time, the search's and simplification's medians,
-// state checks, and how many paths an independent checker (testing::path_clearance: brute force over the surface
-// points at 1 mm sphere steps) finds penetrating a point by more than 1 micron. Then one summary row per family and
-// configuration. Times are thread CPU time (the machines are shared). The "holding" configuration plans with a
-// cylinder of points held between the fingers (bench::hold_object), as every transit with an object does; problems
-// whose start or goal the held object makes invalid are skipped (the solved column counts the planned ones).
+// state checks, the median joint-space path length, and how many paths an independent checker
+// (testing::path_clearance: brute force over the surface points at 1 mm sphere steps) finds penetrating a point by
+// more than 1 micron. Then one summary row per family and configuration. Times are thread CPU time (the machines
+// are shared).
 //
-// Usage: motion_suite [seeds=10] [problems_per_family=10] [configurations=default,search,joint,boxes,holding]
+// Configurations: default (library defaults), search (no simplification), joint (joint-space resolution only, no
+// sphere-step bound), boxes (the obstacles as exact boxes), holding (a cylinder of points held between the fingers,
+// bench::hold_object, as every transit with an object has; problems whose start or goal it makes invalid are
+// skipped, and the solved column counts the planned ones), lean and smooth (simplification settings traded for time
+// or for length; docs/motion.md).
+//
+// Usage: motion_suite [seeds=10] [problems_per_family=10] [configurations=default,search,joint,boxes,holding,lean,smooth]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -46,11 +51,13 @@ struct Configuration {
   bool simplify = true;
   double max_sphere_step = collision::SceneSettings{}.max_sphere_step;
   bool holding = false;    ///< a held object between the fingers
+  bool lean = false;       ///< partial shortcuts only where they gain 2%, 20 fruitless tries (see main)
+  bool smooth = false;     ///< one round of corner cutting after the shortcuts
 };
 
 struct Totals {
   int solved = 0, plans = 0, rejected = 0;
-  std::vector<double> plan_ms, build_ms;
+  std::vector<double> plan_ms, build_ms, lengths;
 };
 
 }  // namespace
@@ -62,14 +69,16 @@ int main(int argc, char** argv) {
                                     {"search", true, false, 0.01},
                                     {"joint", true, true, 0.0},
                                     {"boxes", false, true, 0.01},
-                                    {"holding", true, true, 0.01, true}};
+                                    {"holding", true, true, 0.01, true},
+                                    {"lean", true, true, 0.01, false, true},
+                                    {"smooth", true, true, 0.01, false, false, true}};
   std::vector<Configuration> configurations;
   if (argc > 3) {
     std::stringstream list(argv[3]);
     for (std::string item; std::getline(list, item, ',');) {
       const auto it = std::find_if(all.begin(), all.end(), [&](const Configuration& c) { return c.name == item; });
       if (it == all.end()) {
-        std::fprintf(stderr, "motion_suite: unknown configuration '%s' (default, search, joint, boxes, holding)\n", item.c_str());
+        std::fprintf(stderr, "motion_suite: unknown configuration '%s' (default, search, joint, boxes, holding, lean, smooth)\n", item.c_str());
         return 2;
       }
       configurations.push_back(*it);
@@ -79,7 +88,7 @@ int main(int argc, char** argv) {
   }
 
   std::printf("| problem | configuration | points | build ms | solved | median ms | p95 ms | search ms | simplify ms | "
-              "state checks | rejected |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "state checks | length rad | rejected |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<std::pair<std::string, Totals>> summary;
   for (const auto family : {bench::Family::kTabletop, bench::Family::kShelf}) {
     const auto problems = bench::generate_problems(family, per_family, family == bench::Family::kTabletop ? 11 : 23);
@@ -104,13 +113,18 @@ int main(int argc, char** argv) {
           all_points.rightCols(p.cols()) = p;
         }
         const testing::PointGrid grid(all_points, 0.02);
-        std::vector<double> ms, search_ms, simplify_ms, checks;
+        std::vector<double> ms, search_ms, simplify_ms, checks, lengths;
         int solved = 0, rejected = 0;
         for (int seed = 0; seed < seeds; ++seed) {
           motion::RrtConnectSettings s;
           s.seed = static_cast<std::uint64_t>(seed);
           s.time_limit_s = 10.0;
           s.simplify = config.simplify;
+          if (config.lean) {  // the faster trade documented in docs/motion.md
+            s.simplification.min_partial_gain = 0.02;
+            s.simplification.partial_patience = 20;
+          }
+          if (config.smooth) s.simplification.smoothing_rounds = 1;
           const double p0 = thread_seconds();
           const auto r = motion::rrt_connect(scene.robot(), scene, problem.start, problem.goal, s);
           ms.push_back((thread_seconds() - p0) * 1e3);
@@ -119,15 +133,16 @@ int main(int argc, char** argv) {
           search_ms.push_back(r.stats.search_time_s * 1e3);
           simplify_ms.push_back(r.stats.simplify_time_s * 1e3);
           checks.push_back(static_cast<double>(r.stats.state_checks));
+          lengths.push_back(r.stats.path_length);
           if (config.clouds) {
             const auto c = testing::path_clearance(scene.robot(), std::span(r.path), grid, bench::kSuitePointRadius);
             rejected += c.clearance < -1e-6;
           }
         }
-        std::printf("| %s | %s | %zu | %.1f | %d/%d | %.2f | %.2f | %.2f | %.2f | %.0f | %s |\n", problem.name.c_str(),
+        std::printf("| %s | %s | %zu | %.1f | %d/%d | %.2f | %.2f | %.2f | %.2f | %.0f | %.2f | %s |\n", problem.name.c_str(),
                     config.name.c_str(), config.clouds ? static_cast<std::size_t>(all_points.cols()) : problem.boxes.size(),
                     build_ms, solved, seeds, quantile(ms, 0.5), quantile(ms, 0.95), quantile(search_ms, 0.5),
-                    quantile(simplify_ms, 0.5), quantile(checks, 0.5),
+                    quantile(simplify_ms, 0.5), quantile(checks, 0.5), quantile(lengths, 0.5),
                     config.clouds ? std::to_string(rejected).c_str() : "-");
         std::fflush(stdout);
         totals.solved += solved;
@@ -135,13 +150,16 @@ int main(int argc, char** argv) {
         totals.rejected += rejected;
         totals.plan_ms.insert(totals.plan_ms.end(), ms.begin(), ms.end());
         totals.build_ms.push_back(build_ms);
+        totals.lengths.insert(totals.lengths.end(), lengths.begin(), lengths.end());
       }
       summary.emplace_back(std::string(bench::to_string(family)) + " | " + config.name, std::move(totals));
     }
   }
-  std::printf("\n| family | configuration | solved | median ms | p95 ms | median build ms | rejected |\n|---|---|---|---|---|---|---|\n");
+  std::printf("\n| family | configuration | solved | median ms | p95 ms | median build ms | median length rad | rejected |\n"
+              "|---|---|---|---|---|---|---|---|\n");
   for (const auto& [name, t] : summary)
-    std::printf("| %s | %d/%d | %.2f | %.2f | %.1f | %d |\n", name.c_str(), t.solved, t.plans, quantile(t.plan_ms, 0.5),
-                quantile(t.plan_ms, 0.95), quantile(t.build_ms, 0.5), t.rejected);
+    std::printf("| %s | %d/%d | %.2f | %.2f | %.1f | %.2f | %d |\n", name.c_str(), t.solved, t.plans,
+                quantile(t.plan_ms, 0.5), quantile(t.plan_ms, 0.95), quantile(t.build_ms, 0.5), quantile(t.lengths, 0.5),
+                t.rejected);
   return 0;
 }
