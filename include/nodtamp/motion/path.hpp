@@ -72,7 +72,7 @@ struct SimplifySettings {
   /// late candidates on a nearly straight path gain little and each success costs a full motion check.
   double min_partial_gain = 0.01;
   int partial_patience = 30;           ///< partial shortcutting stops after this many attempts in a row gained nothing
-  int smoothing_rounds = 1;            ///< corner-cutting rounds (Chaikin, kept where the cut is valid)
+  int smoothing_rounds = 0;            ///< corner-cutting rounds (Chaikin, kept where the cut is valid); see docs/motion.md
   std::size_t max_waypoints = 256;     ///< smoothing stops before exceeding this many waypoints
   /// The budget: no new motion check starts once simplification has checked this many states (0: no limit), or once
   /// time_limit_s has passed. What was done by then is kept (it is valid); a time cut makes the result depend on
