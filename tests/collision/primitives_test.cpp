@@ -101,7 +101,9 @@ TEST(BoxQuery, SphereQueriesAgreeWithFclDistanceOnBothSidesOfIt) {
     const double distance = std::max(fcl::distance(&ob, &os, request, result) + 1e-9, 0.0);
     far += (c - box.world_T_box.translation()).norm() > 0.3;
     EXPECT_TRUE(query.intersects_sphere(c, distance + 1e-6)) << k << " distance " << distance;
-    if (distance > 2e-6) EXPECT_FALSE(query.intersects_sphere(c, distance - 1e-6)) << k << " distance " << distance;
+    if (distance > 2e-6) {
+      EXPECT_FALSE(query.intersects_sphere(c, distance - 1e-6)) << k << " distance " << distance;
+    }
   }
   EXPECT_GT(far, 500);  // both branches ran
 }
