@@ -65,20 +65,22 @@ struct Totals {
 int main(int argc, char** argv) {
   const int seeds = argc > 1 ? std::max(1, std::atoi(argv[1])) : 10;
   const int per_family = argc > 2 ? std::max(1, std::atoi(argv[2])) : 10;
-  std::vector<Configuration> all = {{"default", true, true, 0.01},
-                                    {"search", true, false, 0.01},
-                                    {"joint", true, true, 0.0},
-                                    {"boxes", false, true, 0.01},
-                                    {"holding", true, true, 0.01, true},
-                                    {"lean", true, true, 0.01, false, true},
-                                    {"smooth", true, true, 0.01, false, false, true}};
+  const std::vector<Configuration> all = {{.name = "default"},
+                                          {.name = "search", .simplify = false},
+                                          {.name = "joint", .max_sphere_step = 0.0},
+                                          {.name = "boxes", .clouds = false},
+                                          {.name = "holding", .holding = true},
+                                          {.name = "lean", .lean = true},
+                                          {.name = "smooth", .smooth = true}};
   std::vector<Configuration> configurations;
   if (argc > 3) {
     std::stringstream list(argv[3]);
     for (std::string item; std::getline(list, item, ',');) {
       const auto it = std::find_if(all.begin(), all.end(), [&](const Configuration& c) { return c.name == item; });
       if (it == all.end()) {
-        std::fprintf(stderr, "motion_suite: unknown configuration '%s' (default, search, joint, boxes, holding, lean, smooth)\n", item.c_str());
+        std::string known;
+        for (const auto& c : all) known += (known.empty() ? "" : ", ") + c.name;
+        std::fprintf(stderr, "motion_suite: unknown configuration '%s' (%s)\n", item.c_str(), known.c_str());
         return 2;
       }
       configurations.push_back(*it);

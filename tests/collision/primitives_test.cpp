@@ -83,11 +83,12 @@ TEST(BoxesIntersect, SymmetricAndInvariantUnderRigidMotions) {
 }
 
 TEST(BoxQuery, SphereQueriesAgreeWithFclDistanceOnBothSidesOfIt) {
-  // Centres near and far (the circumscribed-ball shortcut decides the far ones), radii 1e-6 m either side of FCL's
-  // distance: inside must hit, outside must miss; touching spheres (distance 0) hit at any radius.
+  // Centres near and far, radii 1e-6 m either side of FCL's distance: inside must hit, outside must miss; touching
+  // spheres (distance 0) hit at any radius. A third query at half the distance must miss too: far from the box it
+  // is the one the circumscribed-ball shortcut decides (counted, so that the shortcut is known to have run).
   Rng rng(17);
   std::uniform_real_distribution<double> u(-0.4, 0.4);
-  int far = 0;
+  int decided_by_the_ball = 0;
   for (int k = 0; k < 3000; ++k) {
     const collision::Box box = random_box(rng, 0.1);
     const collision::BoxQuery query(box);
@@ -99,14 +100,14 @@ TEST(BoxQuery, SphereQueriesAgreeWithFclDistanceOnBothSidesOfIt) {
     request.enable_nearest_points = false;
     fcl::DistanceResultd result;
     const double distance = std::max(fcl::distance(&ob, &os, request, result) + 1e-9, 0.0);
-    far += (c - box.world_T_box.translation()).norm() > 0.3;
     EXPECT_TRUE(query.intersects_sphere(c, distance + 1e-6)) << k << " distance " << distance;
     if (distance > 2e-6) {
       EXPECT_FALSE(query.intersects_sphere(c, distance - 1e-6)) << k << " distance " << distance;
+      EXPECT_FALSE(query.intersects_sphere(c, 0.5 * distance)) << k << " distance " << distance;
+      decided_by_the_ball += (c - box.world_T_box.translation()).norm() > 0.5 * distance + box.half_extents.norm();
     }
   }
-  EXPECT_GT(far, 500);  // both branches ran
+  EXPECT_GT(decided_by_the_ball, 500);
 }
 
 }  // namespace
-

@@ -536,8 +536,11 @@ TEST(Scene, HeldAllowancesHoldWhicheverOrderTheyAreSet) {
     s.add_cloud("other", other, 0.01);
   };
   auto grasp = [&](Scene<PandaArm>& s) { s.attach("cup", cup, 0.004, PandaArm::kHand, PandaArm::hand_T_tool()); };
-  auto allow = [&](Scene<PandaArm>& s) {
+  auto allow_links = [&](Scene<PandaArm>& s) {
     for (int link : {PandaArm::kLink7, PandaArm::kLeftFinger, PandaArm::kRightFinger}) s.allow_contact("cup", link);
+  };
+  auto allow = [&](Scene<PandaArm>& s) {
+    allow_links(s);
     s.allow_held_contact("cup", "table");
     s.allow_held_contact("cup", "ball");
     s.set_held_overlap("cup", "blocks", 0.03);
@@ -548,7 +551,7 @@ TEST(Scene, HeldAllowancesHoldWhicheverOrderTheyAreSet) {
   add_obstacles(arm_only);
   add_obstacles(held_touches);
   grasp(held_touches);
-  for (int link : {PandaArm::kLink7, PandaArm::kLeftFinger, PandaArm::kRightFinger}) held_touches.allow_contact("cup", link);
+  allow_links(held_touches);
   Rng qrng(5);
   std::vector<Q> probes;
   for (int tries = 0; probes.size() < 400 && tries < 200000; ++tries) {

@@ -184,13 +184,13 @@ class Scene {
   /// observation (plan_task) build each distance grid once. The cloud is immutable, so sharing it is thread-safe.
   void add_cloud(const std::string& name, std::shared_ptr<const SphereCloud> cloud) {
     if (!cloud) detail::fail("add_cloud: the cloud for '" + name + "' is null");
-    remove(name);
+    erase_obstacle(name);
     clouds_.push_back({name, std::move(cloud), allowed_mask(name), overlap_mask(name)});
     resolve_held_allowances();
   }
   void add_box(const std::string& name, const Box& box) {
     require_box(box, "box '" + name + "'");
-    remove(name);
+    erase_obstacle(name);
     boxes_.push_back({name, box, BoxQuery(box), allowed_mask(name)});
     resolve_held_allowances();
   }
@@ -199,19 +199,14 @@ class Scene {
   }
   void add_sphere(const std::string& name, const Eigen::Vector3d& center, double radius) {
     require_sphere(Sphere{center, radius}, "sphere '" + name + "'");
-    remove(name);
+    erase_obstacle(name);
     spheres_.push_back({name, Sphere{center, radius}, allowed_mask(name)});
     rebuild_sphere_arrays();
     resolve_held_allowances();
   }
   /// Removes the obstacle of that name, of any kind; false when there was none.
   bool remove(const std::string& name) {
-    if (erase_named(clouds_, name) || erase_named(boxes_, name)) {
-      resolve_held_allowances();
-      return true;
-    }
-    if (!erase_named(spheres_, name)) return false;
-    rebuild_sphere_arrays();
+    if (!erase_obstacle(name)) return false;
     resolve_held_allowances();
     return true;
   }
@@ -300,7 +295,7 @@ class Scene {
     const se3::Pose link_T_world = se3::inverse(link_pose(q, link));
     Attachment a = make_attachment(name, link_T_world * e->cloud->points(), e->cloud->radius(), link,
                                    se3::Pose::Identity(), allowed_links);
-    remove(name);  // nothing below throws (but for memory)
+    erase_obstacle(name);  // nothing below throws (but for memory)
     detach(name);
     attached_.push_back(std::move(a));
     resolve_held_allowances();
@@ -462,6 +457,13 @@ class Scene {
     const auto it = std::find_if(v.begin(), v.end(), [&](const Entry& e) { return e.name == name; });
     if (it == v.end()) return false;
     v.erase(it);
+    return true;
+  }
+  /// remove() without resolve_held_allowances(), for the modifiers that resolve once when they are done.
+  bool erase_obstacle(const std::string& name) {
+    if (erase_named(clouds_, name) || erase_named(boxes_, name)) return true;
+    if (!erase_named(spheres_, name)) return false;
+    rebuild_sphere_arrays();
     return true;
   }
   std::vector<double> overlap_mask(const std::string& name) const {
@@ -836,11 +838,8 @@ class Scene {
   /// allowances calls it last.
   void resolve_held_allowances() {
     for (auto& a : attached_) {
-      a.link_allowed = a.allowed;
-      a.link_allowed.resize(static_cast<std::size_t>(num_links_), 0);
-      if (const auto it = allowed_.find(a.name); it != allowed_.end())
-        for (int l : it->second)
-          if (l < num_links_) a.link_allowed[static_cast<std::size_t>(l)] = 1;
+      a.link_allowed = allowed_mask(a.name);  // allow_contact by name, as for obstacles
+      for (std::size_t l = 0; l < a.link_allowed.size(); ++l) a.link_allowed[l] |= a.allowed[l];
       auto fill = [&](const auto& entries, std::vector<double>& out) {
         out.resize(entries.size());
         for (std::size_t k = 0; k < entries.size(); ++k)
