@@ -18,6 +18,22 @@ install(TARGETS nodtamp_world EXPORT nodtamp_worldTargets ARCHIVE DESTINATION ${
 install(EXPORT nodtamp_worldTargets NAMESPACE nodtamp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
+# The physics executor (world/include/nodtamp/world/physics): plans executed in MuJoCo, Debian's libmujoco-dev.
+# Optional: built when MuJoCo is found (NODTAMP_WITH_MUJOCO=OFF leaves it out); target nodtamp::physics, component
+# "physics" of the installed package. Its tests are world/tests/physics/<name>_test.cpp -> world_physics_<name>.
+find_package(mujoco QUIET)
+option(NODTAMP_WITH_MUJOCO "Build the MuJoCo executor of the reference world" ${mujoco_FOUND})
+if(NODTAMP_WITH_MUJOCO)
+  find_package(mujoco REQUIRED)
+  add_library(nodtamp_physics INTERFACE)
+  add_library(nodtamp::physics ALIAS nodtamp_physics)
+  set_target_properties(nodtamp_physics PROPERTIES EXPORT_NAME physics)
+  target_link_libraries(nodtamp_physics INTERFACE nodtamp_world mujoco::mujoco)
+  target_compile_definitions(nodtamp_physics INTERFACE NODTAMP_WITH_MUJOCO=1)
+  install(TARGETS nodtamp_physics EXPORT nodtamp_physicsTargets)
+  install(EXPORT nodtamp_physicsTargets NAMESPACE nodtamp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nodtamp)
+endif()
+
 if(NODTAMP_BUILD_TESTS)
   # world/tests/<name>_test.cpp -> world_<name>_test, label "world".
   file(GLOB NODTAMP_WORLD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp)
@@ -25,6 +41,13 @@ if(NODTAMP_BUILD_TESTS)
     get_filename_component(test_name ${test_source} NAME_WE)
     nodtamp_add_gtest(world_${test_name} ${test_source} world LINK nodtamp::world)
   endforeach()
+  if(NODTAMP_WITH_MUJOCO)
+    file(GLOB NODTAMP_PHYSICS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/physics/*_test.cpp)
+    foreach(test_source IN LISTS NODTAMP_PHYSICS_TEST_SOURCES)
+      get_filename_component(test_name ${test_source} NAME_WE)
+      nodtamp_add_gtest(world_physics_${test_name} ${test_source} world LINK nodtamp::physics)
+    endforeach()
+  endif()
   file(GLOB NODTAMP_WORLD_TEST_CMAKE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cmake)
   foreach(extra IN LISTS NODTAMP_WORLD_TEST_CMAKE)
     include(${extra})
@@ -55,3 +78,4 @@ if(NODTAMP_BUILD_BENCHMARKS)
   # Beside the core's benchmarks: build/benchmarks/<name>.
   set_target_properties(world_bench table1 PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/benchmarks)
 endif()
+

@@ -2,7 +2,7 @@
 //
 // Running trials:
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
-//          [--seed S] [--field analytic|neural] [--model PATH] [--executor kinematic] [--views K] [--noise METRES]
+//          [--seed S] [--field analytic|neural] [--model PATH] [--executor kinematic|mujoco] [--views K] [--noise METRES]
 //          [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M]
 //          [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR]
 //          [--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]]
@@ -29,6 +29,9 @@
 #include "nodtamp/world/evaluation/run_trials.hpp"
 #include "nodtamp/world/evaluation/world_trials.hpp"
 #include "nodtamp/world/run_policy.hpp"
+#if NODTAMP_WITH_MUJOCO
+#include "nodtamp/world/physics/physics_trial.hpp"
+#endif
 
 namespace {
 
@@ -80,7 +83,7 @@ struct Options {
 
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--seed S] "
-               "[--field analytic|neural] [--model PATH] [--executor kinematic] [--views K] [--noise M] [--mug-set S] "
+               "[--field analytic|neural] [--model PATH] [--executor kinematic|mujoco] [--views K] [--noise M] [--mug-set S] "
                "[--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] "
                "[--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] "
                "[--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]] [--csv PATH] [--examples N] "
@@ -176,7 +179,11 @@ Options parse(int argc, char** argv) {
   if (!(o.cloud_radius > 0.0) || !std::isfinite(o.cloud_radius)) usage("--cloud-radius must be > 0 metres");
   if (!(o.overlap_sigmas >= 0.0) || !std::isfinite(o.overlap_sigmas)) usage("--overlap-sigmas must be >= 0");
   if (o.field != "analytic" && o.field != "neural") usage("--field must be analytic or neural");
-  if (o.executor != "kinematic") usage("--executor must be kinematic (the only executor of this build)");
+#if NODTAMP_WITH_MUJOCO
+  if (o.executor != "kinematic" && o.executor != "mujoco") usage("--executor must be kinematic or mujoco");
+#else
+  if (o.executor != "kinematic") usage("--executor must be kinematic (this build has no MuJoCo: install libmujoco-dev)");
+#endif
   if (o.tasks.empty()) usage("--tasks names no task");
   if (o.methods.empty()) usage("--methods names no method");
   for (const auto& t : o.tasks) if (!eval::paper_table1().count(t)) usage("unknown task " + t);
@@ -291,6 +298,11 @@ int run(const Options& o, const Field& field) {
     settings.policy.simulation.check_skill_collisions = o.skill_collisions;
     settings.planning_fingers = o.planning_fingers;
     if (o.deterministic) eval::use_iteration_limits_only(settings);
+#if NODTAMP_WITH_MUJOCO
+    if (o.executor == "mujoco")
+      return eval::make_record(spec, task, world::physics::run_physics_trial(task, field, library, settings), o.field,
+                               o.executor);
+#endif
     return eval::make_record(spec, task, world::run_trial(task, field, library, settings), o.field, o.executor);
   };
   const auto on_record = [&](const eval::TrialRecord& record, std::size_t done) {

@@ -17,7 +17,13 @@
   PREFIX template world::TrialResult<robot::PandaArm::Configuration>                                                 \
   world::run_trial(const world::Task&, const descriptor::neural::NdfField&,                                          \
                               const policy::FeatureLibrary<descriptor::neural::NdfField>&,                           \
-                              const world::TrialSettings&, world::World*);
+                              const world::TrialSettings&, world::World*);                                           \
+  PREFIX template world::TrialResult<robot::PandaArm::Configuration>                                                 \
+  world::plan_trial(const world::Task&, const descriptor::AnalyticField&,                                            \
+                               const policy::FeatureLibrary<descriptor::AnalyticField>&, const world::TrialSettings&); \
+  PREFIX template world::TrialResult<robot::PandaArm::Configuration>                                                 \
+  world::plan_trial(const world::Task&, const descriptor::neural::NdfField&,                                         \
+                               const policy::FeatureLibrary<descriptor::neural::NdfField>&, const world::TrialSettings&);
 
 namespace nodtamp {
 NODTAMP_WORLD_INSTANTIATIONS(extern)

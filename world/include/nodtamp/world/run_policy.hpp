@@ -86,9 +86,11 @@ inline planning::Goal policy_goal(const Task& task) {
   return goal;
 }
 
-/// Runs a plan on the executor; stops at the first failure (the executor records why).
-template <class Configuration>
-bool execute_plan(Executor& executor, const policy::PolicyPlan<Configuration>& plan) {
+/// Runs a plan on an executor (the kinematic Executor, or physics::PhysicsExecutor: anything with
+/// report_planning_failure, close_gripper, open_gripper, follow_joint_path and ok); stops at the first failure
+/// (the executor records why).
+template <class AnyExecutor, class Configuration>
+bool execute_plan(AnyExecutor& executor, const policy::PolicyPlan<Configuration>& plan) {
   using Kind = typename policy::PlanSegment<Configuration>::Kind;
   if (!plan.success) {
     executor.report_planning_failure(plan.failure);
@@ -129,16 +131,19 @@ struct TrialResult {
   policy::PolicyPlan<Configuration> plan;
   double plan_ms = 0.0;
   double observe_ms = 0.0;
+  double execute_ms = 0.0;   ///< wall time of the execution (with physics: the simulation)
+  double simulated_s = 0.0;  ///< simulated time of the execution (0 for the kinematic executor)
   std::vector<ObjectCloud> clouds;
   std::vector<TraceEvent> trace;
   Eigen::Vector3d final_tool_position = Eigen::Vector3d::Zero();  ///< where the executor stopped
 };
 
-/// One seeded trial of a task with a policy: observe, plan, execute, evaluate.
+/// The first half of a trial: observe the task scene and plan (TrialResult's plan, clouds and times; the
+/// outcome fields stay empty until finish_trial).
 template <descriptor::DescriptorField Field>
-TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Field& field,
-                                                      const policy::FeatureLibrary<Field>& library,
-                                                      const TrialSettings& settings, World* final_world = nullptr) {
+TrialResult<robot::PandaArm::Configuration> plan_trial(const Task& task, const Field& field,
+                                                       const policy::FeatureLibrary<Field>& library,
+                                                       const TrialSettings& settings) {
   using Clock = std::chrono::steady_clock;
   TrialResult<robot::PandaArm::Configuration> out;
   const auto t0 = Clock::now();
@@ -164,8 +169,22 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
     out.plan.log.push_back(unseen);
   }
   out.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
-  Executor executor(task.scene.world, robot::PandaArm(), task.scene.start);  // its own finger model (a box)
+  return out;
+}
+
+/// The second half: execute the planned trial on `executor` (fresh, at the task's start) and judge the outcome
+/// from the state it leaves.
+template <class AnyExecutor>
+void finish_trial(const Task& task, AnyExecutor& executor, TrialResult<robot::PandaArm::Configuration>& out,
+                  World* final_world = nullptr) {
+  const auto t0 = std::chrono::steady_clock::now();
   execute_plan(executor, out.plan);
+  // An executor that simulates lets the scene come to rest before its state is judged.
+  if constexpr (requires { executor.settle(); executor.simulated_time(); }) {
+    if (executor.ok()) executor.settle();
+    out.simulated_s = executor.simulated_time();
+  }
+  out.execute_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const TaskOutcome outcome = evaluate(task, executor);
   out.success = outcome.success;
   out.reason = outcome.reason;
@@ -176,6 +195,16 @@ TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Fi
   else if (executor.status() != ExecutionStatus::kOk) out.failure_kind = to_string(executor.status());
   else out.failure_kind = "goal not met";
   if (final_world) *final_world = executor.world();
+}
+
+/// One seeded trial of a task with a policy: observe, plan, execute on the kinematic executor, evaluate.
+template <descriptor::DescriptorField Field>
+TrialResult<robot::PandaArm::Configuration> run_trial(const Task& task, const Field& field,
+                                                      const policy::FeatureLibrary<Field>& library,
+                                                      const TrialSettings& settings, World* final_world = nullptr) {
+  TrialResult<robot::PandaArm::Configuration> out = plan_trial(task, field, library, settings);
+  Executor executor(task.scene.world, robot::PandaArm(), task.scene.start);  // its own finger model (a box)
+  finish_trial(task, executor, out, final_world);
   return out;
 }
 

@@ -306,8 +306,10 @@ struct TaskOutcome {
   std::string reason;  ///< the executor's failure, or the first goal that does not hold
 };
 
-/// Success of a finished trial: the executor did not fail and every goal holds.
-inline TaskOutcome evaluate(const Task& t, const Executor& ex) {
+/// Success of a finished trial: the executor did not fail and every goal holds. Any executor with ok(),
+/// failure_message(), world() and held_object() (the kinematic Executor, physics::PhysicsExecutor).
+template <class AnyExecutor>
+TaskOutcome evaluate(const Task& t, const AnyExecutor& ex) {
   if (!ex.ok()) return {false, ex.failure_message()};
   for (const auto& g : t.goals) {
     std::string why;

@@ -98,6 +98,7 @@ struct MugRecord {
 /// Where a trial's time went (milliseconds of wall clock); the only part of a record that a rerun changes.
 struct TrialTiming {
   double observe_ms = 0, plan_ms = 0, search_ms = 0, adapt_ms = 0, motion_ms = 0;
+  double execute_ms = 0, simulated_s = 0;  ///< the execution: wall time, and simulated time (physics only)
   bool operator==(const TrialTiming&) const = default;
 };
 
@@ -135,7 +136,8 @@ inline Json to_json(const TrialRecord& r) {
               {"grasp_retries", r.grasp_retries},
               {"timing", Json{{"observe_ms", r.timing.observe_ms}, {"plan_ms", r.timing.plan_ms},
                               {"search_ms", r.timing.search_ms}, {"adapt_ms", r.timing.adapt_ms},
-                              {"motion_ms", r.timing.motion_ms}}}};
+                              {"motion_ms", r.timing.motion_ms}, {"execute_ms", r.timing.execute_ms},
+                              {"simulated_s", r.timing.simulated_s}}}};
 }
 
 /// Reads a record from its JSON; a missing or mistyped field throws nlohmann::json's exception (read_record_file
@@ -160,7 +162,8 @@ inline TrialRecord record_from_json(const Json& j) {
   r.grasp_retries = j.at("grasp_retries").get<int>();
   const Json& t = j.at("timing");
   r.timing = {t.at("observe_ms").get<double>(), t.at("plan_ms").get<double>(), t.at("search_ms").get<double>(),
-              t.at("adapt_ms").get<double>(), t.at("motion_ms").get<double>()};
+              t.at("adapt_ms").get<double>(), t.at("motion_ms").get<double>(),
+              t.value("execute_ms", 0.0), t.value("simulated_s", 0.0)};  // absent from records before the physics executor
   return r;
 }
 

@@ -36,7 +36,7 @@ TrialRecord make_record(const TrialSpec& spec, const Task& task, const TrialResu
   r.plans_tried = result.plan.plans_tried;
   r.grasp_retries = result.plan.grasp_retries;
   r.timing = {result.observe_ms, result.plan_ms, 1e3 * result.plan.timings.search_s, 1e3 * result.plan.timings.adapt_s,
-              1e3 * result.plan.timings.motion_s};
+              1e3 * result.plan.timings.motion_s, result.execute_ms, result.simulated_s};
   return r;
 }
 
