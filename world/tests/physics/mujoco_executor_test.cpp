@@ -98,9 +98,8 @@ TEST(PhysicsExecutor, MugLiftedTenCentimetresStaysInTheHandForTwoSeconds) {
   const se3::Pose slip = tool_T_mug.inverse() * (ex.tool_pose().inverse() * w.body("mug").world_T_body);
   EXPECT_LT(slip.translation().norm(), 0.001) << "the mug slid in the hand during the two seconds";
   EXPECT_EQ(w.body("mug").resting, RestingState::kHeld);
-  // The coupled fingers stay symmetric about the hand: the coupling is a soft constraint that gives 1.5 mm under
-  // the grasp force (docs/physics.md, known gaps); 2 mm bounds it.
-  EXPECT_NEAR(ex.data().qpos[ex.model().left_finger_qpos], ex.data().qpos[ex.model().right_finger_qpos], 2e-3);
+  // The coupled fingers stay symmetric about the hand (with the equality's default softness they parted by 1.5 mm).
+  EXPECT_NEAR(ex.data().qpos[ex.model().left_finger_qpos], ex.data().qpos[ex.model().right_finger_qpos], 2e-4);
   // The judge of the kinematic world agrees: lifted and held.
   std::string why;
   EXPECT_TRUE(mug_lifted(w, "mug", ex.held_object(), 0.05, &why)) << why;

@@ -50,7 +50,7 @@ struct PhysicsExecutorSettings {
   double null_space_stiffness = 10.0; ///< 1/s^2 towards the posture at the start of the move
   double tool_speed = 0.1;            ///< m/s along a move_to_pose line (and 1 rad/s in rotation)
   double pose_tolerance = 0.002;      ///< m at the end of move_to_pose (0.02 rad)
-  double grip_time_limit = 1.0;       ///< s for the fingers to close or open
+  double grip_time_limit = 1.5;       ///< s for the fingers to close or open
   double settle_speed = 0.005;        ///< m/s: every free body slower than this is at rest
   double settle_time_limit = 3.0;     ///< s after a release
   double contact_force_limit = 40.0;  ///< N: the arm's collision reflex (fingers on mugs excepted: they grasp)

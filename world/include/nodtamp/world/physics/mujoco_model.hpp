@@ -47,12 +47,17 @@ struct PhysicsModelSettings {
   double finger_friction = 1.0;    ///< rubber finger pads
   double finger_torsional_friction = 0.01;  ///< m: a pad's twist resistance per newton of grip (pad about 2 cm wide)
   double grip_force_limit = 70.0;  ///< N: the Panda hand's continuous force, the bound of the finger actuator
-  /// N: the force a grasp squeezes with (the real hand's grasp command takes a force; 30 N holds a 0.3 kg mug by its
-  /// handle against the twist of its weight with the pads' torsional friction, without crushing into the wall).
-  double grasp_force = 30.0;
+  /// N: the force a grasp squeezes with (the real hand's grasp command takes a force; its continuous 70 N). A mug
+  /// held by its handle hangs 7 cm beside the grasp: at 30 N its weight twisted it out of the fingers in 2 of 10
+  /// MugInsertion trials (4 of 10 TableClearHard), at 70 N in none (1 of 10).
+  double grasp_force = 70.0;
   double finger_stiffness = 4000.0;  ///< N/m of the fingers' position control while they open or move to a width
-  double finger_damping = 300.0;     ///< N s/m: closes at about 0.2 m/s under the force limit, like the real hand
+  double finger_damping = 300.0;     ///< N s/m: a finger closes at 0.1 m/s under 30 N, 0.23 m/s under the grasp force
   double finger_mass = 0.015;        ///< kg each
+  /// kg: the finger drive's reflected inertia (motor and gears behind a 15 g finger). It also sets the stiffness of
+  /// the pads' contacts, which MuJoCo scales with the constraint's mass: with 0.01 kg a 30 N grasp sank 1.5 mm into
+  /// a plate and the fingers bounced at 10 Hz off a handle until it slipped out; with 0.5 kg they sink 0.05 mm.
+  double finger_armature = 0.5;
   double hand_mass = 0.73;           ///< kg, centre of mass 1 cm behind and 3 cm above the hand frame
   double joint_armature = 0.1;       ///< kg m^2: reflected rotor inertia of each arm joint
   double joint_damping = 0.0;        ///< N m s/rad (the controller damps)
@@ -72,6 +77,7 @@ inline void validate(const PhysicsModelSettings& s) {
     need(std::isfinite(v) && v > 0.0, "densities, frictions, forces, stiffness, damping, masses and impratio must be > 0");
   need(std::isfinite(s.finger_torsional_friction) && s.finger_torsional_friction >= 0.0, "finger_torsional_friction must be >= 0");
   need(std::isfinite(s.joint_armature) && s.joint_armature >= 0.0, "joint_armature must be >= 0");
+  need(std::isfinite(s.finger_armature) && s.finger_armature >= 0.0, "finger_armature must be >= 0");
   need(std::isfinite(s.joint_damping) && s.joint_damping >= 0.0, "joint_damping must be >= 0");
 }
 
@@ -222,7 +228,7 @@ inline void panda(Xml& x, const robot::PandaArm& arm, const PhysicsModelSettings
       << finger_inertia / 4 << "\"/>\n";
     x << "<joint name=\"" << (side > 0 ? "left" : "right") << "_finger\" type=\"slide\" axis=\"0 " << side
       << " 0\" range=\"0 " << 0.5 * robot::PandaArm::kMaxFingerOpening << "\" damping=\"" << s.finger_damping
-      << "\" armature=\"0.01\"/>\n";
+      << "\" armature=\"" << s.finger_armature << "\"/>\n";
     x << "<geom class=\"finger\" type=\"box\" size=\"" << 0.5 * f.finger_width << ' ' << 0.5 * f.finger_thickness << ' '
       << 0.5 * f.finger_length << "\" pos=\"0 " << side * 0.5 * f.finger_thickness << ' ' << 0.5 * f.finger_length
       << "\"/>\n</body>\n";
@@ -265,7 +271,7 @@ inline std::string mujoco_xml(const World& world, const robot::PandaArm& arm, co
   detail_mujoco::panda(body, arm, s);
   body << "</worldbody>\n";
   x << "<asset>\n" << assets.out.str() << "</asset>\n" << body.out.str();
-  x << "<equality><joint joint1=\"left_finger\" joint2=\"right_finger\" polycoef=\"0 1 0 0 0\" solref=\"0.005 1\"/></equality>\n";
+  x << "<equality><joint joint1=\"left_finger\" joint2=\"right_finger\" polycoef=\"0 1 0 0 0\" solref=\"0.004 1\" solimp=\"0.99 0.999 0.0001\"/></equality>\n";
   x << "<actuator>\n";
   for (int i = 1; i <= 7; ++i)
     x << "<motor name=\"joint" << i << "\" joint=\"joint" << i << "\" ctrlrange=\""
