@@ -62,6 +62,9 @@ if(NODTAMP_BUILD_EXAMPLES)
     get_filename_component(example_name ${example_source} NAME_WE)
     add_executable(${example_name} ${example_source})
     target_link_libraries(${example_name} PRIVATE nodtamp::world nodtamp_project_flags)
+    if(NODTAMP_WITH_MUJOCO)  # table_clear_hard --executor mujoco
+      target_link_libraries(${example_name} PRIVATE nodtamp::physics)
+    endif()
     target_compile_definitions(${example_name} PRIVATE NODTAMP_SOURCE_DATA_DIR="${NODTAMP_SOURCE_DATA_DIR}")
     # Beside the core's examples: build/examples/<name>, as the README and scripts/demo say.
     set_target_properties(${example_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/examples)

@@ -2,7 +2,8 @@
 // One test mug goes into the cabinet through its side opening, another into a bin. The planner sees only
 // segmented point clouds; the executor checks every step against the true meshes.
 //
-//   table_clear_hard [--seed S] [--out DIR]
+//   table_clear_hard [--seed S] [--out DIR] [--executor kinematic|mujoco]
+// --executor mujoco executes the same plan in MuJoCo instead (docs/physics.md; builds with libmujoco-dev).
 #include <cstdio>
 #include <filesystem>
 #include <cstring>
@@ -12,19 +13,35 @@
 #include "nodtamp/descriptor/analytic_field.hpp"
 #include "nodtamp/viz/plan_html.hpp"
 #include "nodtamp/world/run_policy.hpp"
+#if NODTAMP_WITH_MUJOCO
+#include "nodtamp/world/physics/physics_trial.hpp"
+#endif
 
 int main(int argc, char** argv) {
   using namespace nodtamp;
   std::uint64_t seed = 0;
   std::string out_dir = ".";
+  std::string executor = "kinematic";
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::stoull(argv[++i]);
     else if (!std::strcmp(argv[i], "--out") && i + 1 < argc) out_dir = argv[++i];
+    else if (!std::strcmp(argv[i], "--executor") && i + 1 < argc) executor = argv[++i];
     else {
-      std::fprintf(stderr, "usage: table_clear_hard [--seed S] [--out DIR]\n");
+      std::fprintf(stderr, "usage: table_clear_hard [--seed S] [--out DIR] [--executor kinematic|mujoco]\n");
       return 2;
     }
   }
+#if NODTAMP_WITH_MUJOCO
+  if (executor != "kinematic" && executor != "mujoco") {
+    std::fprintf(stderr, "table_clear_hard: --executor must be kinematic or mujoco, got '%s'\n", executor.c_str());
+    return 2;
+  }
+#else
+  if (executor != "kinematic") {
+    std::fprintf(stderr, "table_clear_hard: --executor must be kinematic (this build has no MuJoCo: install libmujoco-dev)\n");
+    return 2;
+  }
+#endif
   try {
     const descriptor::AnalyticField field;
     world::TrialSettings settings;
@@ -39,7 +56,12 @@ int main(int argc, char** argv) {
     const world::Task task = world::make_task(world::TaskKind::kTableClearHard, seed);
     std::printf("\nTableClearHard, seed %llu: mug_a (test mug %d) -> cabinet, mug_b (test mug %d) -> bin\n",
                 static_cast<unsigned long long>(seed), task.mug_indices.at(0), task.mug_indices.at(1));
+#if NODTAMP_WITH_MUJOCO
+    const auto trial = executor == "mujoco" ? world::physics::run_physics_trial(task, field, library, settings)
+                                            : world::run_trial(task, field, library, settings);
+#else
     const auto trial = world::run_trial(task, field, library, settings);
+#endif
     std::printf("\nPlanning (%.0f ms in all: skill search %.1f ms, adaptation %.1f ms, motion planning %.1f ms; "
                 "observation %.0f ms):\n", trial.plan_ms, 1e3 * trial.plan.timings.search_s,
                 1e3 * trial.plan.timings.adapt_s, 1e3 * trial.plan.timings.motion_s, trial.observe_ms);
@@ -54,7 +76,11 @@ int main(int argc, char** argv) {
     }
     std::printf("\nExecution trace:\n");
     for (const auto& e : trial.trace) std::printf("  step %5d: %s\n", e.step, e.what.c_str());
-    std::printf("\nOutcome: %s (%s)\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str());
+    std::printf("\nOutcome: %s (%s), executed by the %s executor\n", trial.success ? "SUCCESS" : "FAILURE", trial.reason.c_str(),
+                executor.c_str());
+    if (trial.simulated_s > 0.0)
+      std::printf("Physics: %.1f s simulated in %.0f ms (%.0fx real time)\n", trial.simulated_s, trial.execute_ms,
+                  1e3 * trial.simulated_s / trial.execute_ms);
     const viz::PlanPicture picture = world::picture_of(task, trial, "Ours");
     const std::string svg_path = out_dir + "/table_clear_hard.svg";
     const std::string html_path = out_dir + "/table_clear_hard.html";

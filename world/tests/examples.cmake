@@ -12,4 +12,10 @@ if(NODTAMP_BUILD_EXAMPLES)
   nodtamp_add_world_example_test(table_clear --seed 1 --out ${NODTAMP_WORLD_EXAMPLE_OUT})
   nodtamp_add_world_example_test(table_clear_hard --seed 0 --out ${NODTAMP_WORLD_EXAMPLE_OUT})
   nodtamp_add_world_example_test(record_demo --out ${NODTAMP_WORLD_EXAMPLE_OUT})
+  if(NODTAMP_WITH_MUJOCO)  # the main example executed in physics
+    add_test(NAME examples.table_clear_hard_mujoco
+             COMMAND $<TARGET_FILE:table_clear_hard> --seed 0 --executor mujoco --out ${NODTAMP_WORLD_EXAMPLE_OUT}/mujoco
+             WORKING_DIRECTORY ${NODTAMP_WORLD_EXAMPLE_OUT})
+    set_tests_properties(examples.table_clear_hard_mujoco PROPERTIES LABELS "examples;world" TIMEOUT 120)
+  endif()
 endif()

@@ -357,6 +357,21 @@ TEST(Table, CellsAndCsvAgreeWithAHandCount) {
   EXPECT_NE(table.find("- TableClear / NSC: missed grasp 1;"), std::string::npos) << table;
 }
 
+TEST(Table, PhysicsRunsShowTheExecutionTimeAndTheRealTimeFactor) {
+  const auto specs = small_set().specs();
+  std::vector<eval::TrialRecord> records;
+  for (const auto& s : specs) records.push_back(fake_record(s));
+  const std::string kinematic = eval::format_table(header_for({1, 1}), records, 3);
+  EXPECT_EQ(kinematic.find("Execution in physics"), std::string::npos);  // no simulated time: no such section
+  for (auto& r : records) {  // 500 ms of wall time for 10 s simulated: a real-time factor of 20
+    r.timing.execute_ms = 500.0;
+    r.timing.simulated_s = 10.0;
+  }
+  const std::string physics = eval::format_table(header_for({1, 1}), records, 3);
+  EXPECT_NE(physics.find("Execution in physics"), std::string::npos) << physics;
+  EXPECT_NE(physics.find("| MugPicking | 500 / 10.0 / 20.0 |"), std::string::npos) << physics;
+}
+
 TEST(Table, WilsonIntervalMatchesKnownValuesAndBrackets) {
   const auto [lo0, hi0] = eval::wilson_interval(0, 10);
   EXPECT_NEAR(lo0, 0.0, 1e-12);

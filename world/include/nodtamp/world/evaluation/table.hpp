@@ -44,6 +44,7 @@ inline double median_of(std::vector<double> v) {
 struct Cell {
   int trials = 0, successes = 0;
   std::vector<double> plan_ms;
+  std::vector<double> execute_ms, simulated_s;  ///< the execution's wall time and simulated time (physics)
   std::map<std::string, int> failures;  ///< failure kind -> count
   std::vector<std::string> examples;    ///< "seed S: reason" of the first failures, in seed order
   double rate() const { return trials ? static_cast<double>(successes) / trials : 0.0; }
@@ -57,6 +58,8 @@ inline std::map<std::string, std::map<std::string, Cell>> cells_of(const std::ve
     ++c.trials;
     c.successes += r.success;
     c.plan_ms.push_back(r.timing.plan_ms);
+    c.execute_ms.push_back(r.timing.execute_ms);
+    c.simulated_s.push_back(r.timing.simulated_s);
     if (r.success) continue;
     ++c.failures[r.failure_kind];
     if (c.examples.size() < static_cast<std::size_t>(std::max(examples, 0)))
@@ -132,6 +135,25 @@ inline std::string format_table(const RecordFileHeader& header, const std::vecto
     out += "| " + t + " |";
     for (const auto& m : ts.methods) out += format(" %.0f |", median_of(cell(t, m).plan_ms));
     out += "\n";
+  }
+  bool simulated = false;
+  for (const TrialRecord& r : records) simulated = simulated || r.timing.simulated_s > 0.0;
+  if (simulated) {  // the physics executor: where the execution's time went
+    out += "\nExecution in physics per trial: median wall ms / median simulated s / real-time factor (simulated over "
+           "wall time, all trials):\n\n" + detail_table::header_row(ts.methods);
+    for (const auto& t : ts.tasks) {
+      out += "| " + t + " |";
+      for (const auto& m : ts.methods) {
+        const Cell c = cell(t, m);
+        double wall = 0.0, sim = 0.0;
+        for (std::size_t i = 0; i < c.execute_ms.size(); ++i) {
+          wall += 1e-3 * c.execute_ms[i];
+          sim += c.simulated_s[i];
+        }
+        out += format(" %.0f / %.1f / %.1f |", median_of(c.execute_ms), median_of(c.simulated_s), wall > 0.0 ? sim / wall : 0.0);
+      }
+      out += "\n";
+    }
   }
   out += "\nFailure reasons (count by kind; first examples):\n";
   for (const auto& t : ts.tasks)
