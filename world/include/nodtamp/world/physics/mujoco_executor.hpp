@@ -95,18 +95,15 @@ class PhysicsExecutor {
   // ---------------------------------------------------------------------------------------- state
   /// The world as physics leaves it: mug poses, and for each mug held / resting on a support / toppled / fell.
   const World& world() const {
+    const int held = touched_by_both_fingers();
     for (std::size_t i = 0; i < world_.bodies.size(); ++i) {
       Body& b = world_.bodies[i];
       if (!b.movable) continue;
-      const int adr = model_.free_qpos[i];
-      const Eigen::Map<const Eigen::Vector3d> p(data_->qpos + adr);
-      const Eigen::Quaterniond q(data_->qpos[adr + 3], data_->qpos[adr + 4], data_->qpos[adr + 5], data_->qpos[adr + 6]);
-      b.world_T_body = se3::make_pose(q.normalized().toRotationMatrix(), p);
-      const auto held = held_object();
+      b.world_T_body = body_pose(static_cast<int>(i));
       const double tilt = std::acos(std::clamp(b.world_T_body.linear()(2, 2), -1.0, 1.0));
       const int support = support_of(static_cast<int>(i));
       b.support.clear();
-      if (held && *held == b.name) b.resting = RestingState::kHeld;
+      if (held == static_cast<int>(i)) b.resting = RestingState::kHeld;
       else if (support < 0) b.resting = RestingState::kFell;
       else if (tilt > 10.0 * std::numbers::pi / 180.0) b.resting = RestingState::kToppled;
       else b.resting = RestingState::kResting;
@@ -154,7 +151,7 @@ class PhysicsExecutor {
     for (std::size_t i = 1; i < points.size(); ++i) {
       double t = 0.0;
       for (int j = 0; j < 7; ++j)
-        t = std::max(t, std::abs(points[i][j] - points[i - 1][j]) / (settings_.speed_scale * kVelocityLimits[j]));
+        t = std::max(t, std::abs(points[i][j] - points[i - 1][j]) / (settings_.speed_scale * kVelocityLimits[j]));  // the kinematic executor's limits
       s.push_back(s.back() + t);
     }
     const double total = s.back();
@@ -285,7 +282,7 @@ class PhysicsExecutor {
   }
 
  private:
-  static constexpr double kVelocityLimits[7] = {2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61};
+  inline static const Configuration kVelocityLimits = ExecutorSettings{}.velocity_limits;  // Panda, rad/s
 
   void set_arm(const Configuration& q) {
     for (int i = 0; i < 7; ++i) data_->qpos[model_.arm_qpos[static_cast<std::size_t>(i)]] = q[i];
@@ -296,7 +293,8 @@ class PhysicsExecutor {
     return v;
   }
   Eigen::Matrix<double, 7, 7> arm_inertia() const {
-    std::vector<mjtNum> full(static_cast<std::size_t>(m_->nv * m_->nv));
+    std::vector<mjtNum>& full = full_inertia_;  // nv x nv scratch, sized once: this runs every physics step
+    full.resize(static_cast<std::size_t>(m_->nv * m_->nv));
     mj_fullM(m_, full.data(), data_->qM);
     Eigen::Matrix<double, 7, 7> M;
     for (int i = 0; i < 7; ++i)
@@ -515,6 +513,7 @@ class PhysicsExecutor {
   MujocoModel model_;
   const mjModel* m_ = nullptr;
   std::unique_ptr<mjData, MjDataDeleter> data_;
+  mutable std::vector<mjtNum> full_inertia_;
   Configuration q_target_ = Configuration::Zero();
   Configuration error_integral_ = Configuration::Zero();
   bool closing_ = false;

@@ -41,7 +41,7 @@ namespace nodtamp::world::physics {
 struct PhysicsModelSettings {
   double timestep = 0.002;  ///< s: MuJoCo's default; the arm's stiffest loop (finger, 20 rad/s arm) is far slower
   MugPieceSettings mug_pieces{};
-  double mug_density = 2000.0;     ///< kg/m^3: stoneware (a 0.1 L wall volume weighs about 0.25 kg)
+  double mug_density = 2000.0;     ///< kg/m^3: stoneware
   double mug_friction = 0.6;       ///< glazed ceramic on wood or plastic
   double fixture_friction = 0.6;
   double finger_friction = 1.0;    ///< rubber finger pads
@@ -56,7 +56,8 @@ struct PhysicsModelSettings {
   double finger_mass = 0.015;        ///< kg each
   /// kg: the finger drive's reflected inertia (motor and gears behind a 15 g finger). It also sets the stiffness of
   /// the pads' contacts, which MuJoCo scales with the constraint's mass: with 0.01 kg a 30 N grasp sank 1.5 mm into
-  /// a plate and the fingers bounced at 10 Hz off a handle until it slipped out; with 0.5 kg they sink 0.05 mm.
+  /// a plate and the fingers bounced at 10 Hz off a handle until it slipped out; with 0.5 kg a 10 mm handle holds
+  /// them at 9.93-9.97 mm.
   double finger_armature = 0.5;
   double hand_mass = 0.73;           ///< kg, centre of mass 1 cm behind and 3 cm above the hand frame
   double joint_armature = 0.1;       ///< kg m^2: reflected rotor inertia of each arm joint
@@ -88,9 +89,6 @@ struct GeomRole {
   int body = -1;  ///< index into World::bodies for kBody
 };
 
-struct MjModelDeleter {
-  void operator()(mjModel* m) const { mj_deleteModel(m); }
-};
 struct MjDataDeleter {
   void operator()(mjData* d) const { mj_deleteData(d); }
 };
