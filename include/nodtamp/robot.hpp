@@ -4,3 +4,4 @@
 #include "nodtamp/robot/panda.hpp"
 #include "nodtamp/robot/planar_arm.hpp"
 #include "nodtamp/robot/ik.hpp"
+#include "nodtamp/robot/line_following.hpp"

@@ -311,16 +311,26 @@ TEST(SkillSimulator, WithoutMotionPlanningTheTransitionIsAStraightInterpolation)
   EXPECT_EQ(first.hand_targets.size(), static_cast<std::size_t>(settings.interpolation_steps));
   EXPECT_EQ(first.path.size(), first.hand_targets.size());
   for (const auto& s : r.outcome.segments) EXPECT_NE(s.kind, Segment::Kind::kMotion);
-  // The line ends at the skill's first pose (the motion planner's goal above), tracked within the IK tolerance.
+  // The line ends at the skill's first pose (the motion planner's goal above), reached within the line follower's
+  // tolerance; the follower moves the joints continuously (resolved-rate steps, robot/line_following.hpp).
   EXPECT_LT(se3::distance(first.hand_targets.back(), arm.tool_pose(q_first)).translation, 1e-3);
-  EXPECT_LT(se3::distance(arm.tool_pose(first.path.back()), first.hand_targets.back()).translation, 1e-3);
-  // Every interpolated hand target lies on the straight segment from the start's hand to that pose (se3::interpolate
-  // is a screw motion: the start's IK rotation error, under 1e-3 rad, bends it by well under 1e-5 m).
+  EXPECT_LT(se3::distance(arm.tool_pose(first.path.back()), first.hand_targets.back()).translation,
+            settings.line_following.position_tolerance);
+  Q previous = start.q;
+  for (const Q& q : first.path) {
+    EXPECT_LT((q - previous).cwiseAbs().maxCoeff(), settings.line_following.max_joint_step);
+    EXPECT_LE(se3::distance(arm.tool_pose(q), first.hand_targets[static_cast<std::size_t>(&q - first.path.data())])
+                  .translation,
+              settings.line_following.max_deviation);
+    previous = q;
+  }
+  // Every interpolated hand target lies on the straight segment from the start's hand to that pose
+  // (se3::interpolate_line).
   const Eigen::Vector3d a = arm.tool_pose(start.q).translation(), b = first.hand_targets.back().translation();
   for (const auto& T : first.hand_targets) {
     const Eigen::Vector3d p = T.translation();
     const double s = (p - a).dot(b - a) / (b - a).squaredNorm();
-    EXPECT_LT((a + s * (b - a) - p).norm(), 1e-5);
+    EXPECT_LT((a + s * (b - a) - p).norm(), 1e-9);
     EXPECT_GT(s, 0.0);
     EXPECT_LE(s, 1.0 + 1e-12);
   }

@@ -164,6 +164,24 @@ TEST(Se3, InterpolationEndpointsAndGeodesic) {
   }
 }
 
+TEST(Se3, LineInterpolationMovesTheOriginOnTheSegment) {
+  Rng rng(11);
+  for (int i = 0; i < 100; ++i) {
+    const Pose a = i == 0 ? Pose::Identity() : se3::random_pose(rng);
+    const Pose b = i == 0 ? Pose::Identity() : se3::random_pose(rng);
+    EXPECT_LT((se3::interpolate_line(a, b, 0.0).matrix() - a.matrix()).norm(), 1e-12);
+    EXPECT_LT((se3::interpolate_line(a, b, 1.0).matrix() - b.matrix()).norm(), 1e-9);
+    for (double s : {0.25, 0.5, 0.9}) {
+      const Pose m = se3::interpolate_line(a, b, s);
+      // The origin on the segment, at the fraction s of its length; the rotation on its geodesic.
+      EXPECT_LT((m.translation() - (a.translation() + s * (b.translation() - a.translation()))).norm(), 1e-12);
+      EXPECT_NEAR(se3::distance(a, m).rotation, s * se3::distance(a, b).rotation, 1e-9);
+      EXPECT_NEAR(se3::distance(m, b).rotation, (1.0 - s) * se3::distance(a, b).rotation, 1e-9);
+      EXPECT_LT((m.linear().transpose() * m.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+    }
+  }
+}
+
 TEST(Se3, DistanceOfPerturbation) {
   Rng rng(10);
   const Pose T = se3::random_pose(rng);

@@ -5,8 +5,10 @@
 ///   and reached directly by the motion planner (which must ignore the touched object to reach it).
 /// - MimicGen+: demonstrated hand poses moved rigidly with the estimated object (or fixture) pose,
 ///   T_obj_now T_obj_src^-1 T_src[t], no shape adaptation; motion planning between segments.
-/// - NSC: a random demonstration per skill slot, NDF adaptation, straight-line (Cartesian) transitions.
-/// - Ours(-MP): skill reasoning and adaptation, straight-line transitions instead of motion planning.
+/// - NSC: a random demonstration per skill slot, NDF adaptation, straight task-space transitions.
+/// - Ours(-MP): skill reasoning and adaptation, straight task-space transitions instead of motion planning.
+///   A straight transition is followed as an operational-space controller tracks it: resolved-rate steps from the
+///   arm's configuration (robot/line_following.hpp), with no collision avoidance.
 /// - Ours(-SR): a random demonstration per slot, adaptation, motion planning.
 /// - Ours: all of it.
 
@@ -36,7 +38,7 @@ enum class Adaptation {
 
 struct MethodConfig {
   bool skill_reasoning = true;  ///< uniform-cost search over skills; false: a seeded random skill per slot
-  bool motion_planning = true;  ///< RRT-Connect between skills; false: straight Cartesian interpolation
+  bool motion_planning = true;  ///< RRT-Connect between skills; false: straight task-space lines
   Adaptation adaptation = Adaptation::kFeatureTrajectory;
   bool replan_on_failure = true;  ///< try the next-best plan when one fails (beyond the paper)
   /// Grasps must close on observed points (PolicySettings::grasp_closure; beyond the paper): Ours and its ablations.

@@ -43,6 +43,7 @@
 #include "nodtamp/policy/observed_scene.hpp"
 #include "nodtamp/policy/plan.hpp"
 #include "nodtamp/robot/ik.hpp"
+#include "nodtamp/robot/line_following.hpp"
 #include "nodtamp/robot/robot_concept.hpp"
 #include "nodtamp/skills/skill.hpp"
 
@@ -72,6 +73,9 @@ struct SkillSimulationSettings {
   }();
   double max_tracking_joint_step = 0.35;  ///< rad between consecutive waypoints: more is a discontinuity
   int interpolation_steps = 20;           ///< straight-line transitions (no motion planning)
+  /// Straight-line transitions (no motion planning) are followed by resolved-rate steps from the current
+  /// configuration, as the paper's operational-space controller tracks them (robot/line_following.hpp).
+  robot::LineFollowingSettings line_following{};
   /// During a skill, the held object may overlap the observed cloud of the skill's target (the cabinet it is
   /// inserted into) by this many standard deviations of the two clouds' combined sensor noise, sqrt(s_held^2 +
   /// s_target^2), each estimated from its cloud (ObservedScene::noise): an overlap the noise explains is not
@@ -134,6 +138,7 @@ inline void validate(const SkillSimulationSettings& s, const std::string& where)
   non_negative(s.lift_height, "lift_height");
   non_negative(s.min_partial_lift, "min_partial_lift");
   if (s.interpolation_steps < 1) detail::fail(where + ".interpolation_steps must be >= 1");
+  robot::validate(s.line_following);
   if (s.lift_steps < 1) detail::fail(where + ".lift_steps must be >= 1");
   if (s.untrackable_goal_rounds < 0) detail::fail(where + ".untrackable_goal_rounds must be >= 0");
 }
@@ -174,6 +179,13 @@ struct Simulation {
 inline std::vector<se3::Pose> straight_line(const se3::Pose& from, const se3::Pose& to, int steps) {
   std::vector<se3::Pose> out;
   for (int i = 1; i <= steps; ++i) out.push_back(se3::interpolate(from, to, static_cast<double>(i) / steps));
+  return out;
+}
+
+/// `steps` poses on the straight task-space line from `from` (exclusive) to `to` (se3::interpolate_line).
+inline std::vector<se3::Pose> task_space_line(const se3::Pose& from, const se3::Pose& to, int steps) {
+  std::vector<se3::Pose> out;
+  for (int i = 1; i <= steps; ++i) out.push_back(se3::interpolate_line(from, to, static_cast<double>(i) / steps));
   return out;
 }
 
@@ -695,10 +707,16 @@ class SkillSimulator {
       } else {
         Segment seg;
         seg.kind = Segment::Kind::kInterpolation;
-        seg.hand_targets = detail_policy::straight_line(robot.tool_pose(sim.q), targets.front(), s_.interpolation_steps);
+        seg.hand_targets =
+            detail_policy::task_space_line(robot.tool_pose(sim.q), targets.front(), s_.interpolation_steps);
         seg.skill = skill.name;
         seg.object = slot.object;
-        if (track(seg.hand_targets, seg.kind, skill.name, seg.path)) {
+        const auto line = robot::follow_poses(robot, sim.q, std::span<const se3::Pose>(seg.hand_targets),
+                                              s_.line_following);
+        if (!line.followed()) {
+          failure = "interpolation of " + skill.name + " failed: " + line.message;
+        } else {
+          seg.path = line.path;
           sim.q = seg.path.back();
           sim.segments.push_back(std::move(seg));
         }

@@ -90,6 +90,16 @@ inline Eigen::Matrix<double, 3, 6> action_jacobian(const Pose& T, const Vector3&
 /// Geodesic interpolation: interpolate(a, b, 0) = a, interpolate(a, b, 1) = b, a exp(s log(a^-1 b)) in between.
 inline Pose interpolate(const Pose& a, const Pose& b, double s) { return a * exp(s * log(inverse(a) * b)); }
 
+/// The straight task-space line: translation (1 - s) t_a + s t_b, rotation R_a exp(s log(R_a^T R_b)) (the path that
+/// separate position and orientation errors drive a tool along); interpolate_line(a, b, 0) = a, (a, b, 1) = b. Unlike
+/// interpolate (a screw motion), the tool origin moves on the segment between t_a and t_b.
+inline Pose interpolate_line(const Pose& a, const Pose& b, double s) {
+  Pose out = Pose::Identity();
+  out.linear() = a.linear() * so3::exp(s * so3::log(a.linear().transpose() * b.linear()));
+  out.translation() = (1.0 - s) * a.translation() + s * b.translation();
+  return out;
+}
+
 /// Translation and rotation distance between two poses: |t_a - t_b| (metres) and |log(R_a^T R_b)| (radians).
 struct PoseDistance {
   double translation = 0.0;
