@@ -341,6 +341,40 @@ TEST(SkillSimulator, WithoutMotionPlanningTheTransitionIsAStraightInterpolation)
   EXPECT_EQ(r.outcome.segments.back().skill, "lift");
 }
 
+// NDF+ (key frames only): as in the original NDF pipeline, the motion planner goes to a pose backed off from each
+// key frame and a straight line moves in: the grasp from key_frame_approach back along the tool's approach axis,
+// the placement from key_frame_approach along the demonstration's approach (here straight down into the bin).
+TEST(SkillSimulator, AKeyFrameMethodMovesInToItsKeyFramesOnStraightLines) {
+  policy::Observation o = observation_of_box(yawed(0.3, {0.5, 0.05, 0.0}));
+  o.fixtures["bin_1"] = translation(0.45, -0.3, 0.0);
+  const policy::SkillSimulationSettings settings;
+  const Simulated r = simulate(o, {{"box_a", "bin_1"}}, PandaArm::ready(), settings,
+                               policy::config_of(policy::Method::kNdfPlus));
+  ASSERT_TRUE(r.outcome.succeeded()) << r.outcome.failure << "\n" << joined(r.log);
+  const PandaArm arm;
+  const auto& segments = r.outcome.segments;
+  int checked = 0;
+  for (std::size_t i = 1; i + 1 < segments.size(); ++i) {
+    const Segment& seg = segments[i];
+    if (seg.kind != Segment::Kind::kSkill) continue;
+    ASSERT_EQ(segments[i - 1].kind, Segment::Kind::kMotion) << i;
+    const bool grasp = seg.skill == "demo/top_grasp";
+    // The segment after the line is the gripper event at the key frame.
+    EXPECT_EQ(segments[i + 1].kind, grasp ? Segment::Kind::kCloseGripper : Segment::Kind::kOpenGripper);
+    const se3::Pose& pre = seg.hand_targets.front();
+    const se3::Pose& key = seg.hand_targets.back();
+    const Eigen::Vector3d back = grasp ? Eigen::Vector3d(-key.linear().col(2)) : Eigen::Vector3d::UnitZ();
+    EXPECT_LT((pre.translation() - (key.translation() + settings.key_frame_approach * back)).norm(), 1e-9) << seg.skill;
+    EXPECT_LT(se3::distance(pre, key).rotation, 1e-6);  // (the angle of a near-identity rotation to ~1e-8)
+    // 1 cm steps on the straight line in, tracked; the motion planner's path ends at the backed-off pose.
+    EXPECT_EQ(seg.hand_targets.size(), 11u);
+    EXPECT_LT(se3::distance(arm.tool_pose(segments[i - 1].path.back()), pre).translation, 1e-3);
+    EXPECT_LT(se3::distance(arm.tool_pose(seg.path.back()), key).translation, 1e-3);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 2);
+}
+
 TEST(SkillSimulator, ABoxOutOfReachFailsTheMotionToTheSkillNamingItAndIk) {
   const policy::Observation o = observation_of_box(yawed(0.0, {1.6, 0.0, 0.0}));
   const Simulated r = simulate(o, {{"box_a", ""}}, PandaArm::ready());

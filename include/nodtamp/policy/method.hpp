@@ -1,8 +1,10 @@
 #pragma once
 /// @file method.hpp
 /// Stage 0 of plan_task: the method, i.e. what a baseline of paper 5.1 changes in the same pipeline.
-/// - NDF+: skill reasoning and motion planning, but only the key frame of each skill (the contact pose) is adapted
-///   and reached directly by the motion planner (which must ignore the touched object to reach it).
+/// - NDF+: skill reasoning and motion planning, but only the key frame of each skill (the contact pose) is adapted;
+///   as in the original NDF pipeline, the motion planner reaches a pose backed off from it (pre-grasp along the
+///   tool's approach axis, pre-placement along the demonstration's approach) and a straight line moves in
+///   (SkillSimulationSettings::key_frame_approach).
 /// - MimicGen+: demonstrated hand poses moved rigidly with the estimated object (or fixture) pose,
 ///   T_obj_now T_obj_src^-1 T_src[t], no shape adaptation; motion planning between segments.
 /// - NSC: a random demonstration per skill slot, NDF adaptation, straight task-space transitions.

@@ -107,6 +107,11 @@ struct SkillSimulationSettings {
   /// to lift_height at the end of a pick); methods with motion planning.
   bool goals_follow_lift = true;
   double post_grasp_lift = 0.05;  ///< m: after closing the fingers, lift straight up before planning on
+  /// m: a key-frame method (NDF+) plans to a pose this far back from its key frame and moves in on a straight line,
+  /// as the original NDF pipeline does with its pre-grasp and pre-placement poses: a grasp backs off along the
+  /// tool's approach axis (-z), a placement along the demonstration's own approach to its key frame (in the
+  /// fixture's frame).
+  double key_frame_approach = 0.1;
   /// m: after a release, back the hand out along its approach axis (the tool's -z) before planning on. A
   /// demonstration's retreat may be cut off by the trimming to the steps nearest contact.
   double post_release_retreat = 0.06;
@@ -135,6 +140,7 @@ inline void validate(const SkillSimulationSettings& s, const std::string& where)
   non_negative(s.release_opening, "release_opening");
   non_negative(s.post_grasp_lift, "post_grasp_lift");
   non_negative(s.post_release_retreat, "post_release_retreat");
+  positive(s.key_frame_approach, "key_frame_approach");
   non_negative(s.lift_height, "lift_height");
   non_negative(s.min_partial_lift, "min_partial_lift");
   if (s.interpolation_steps < 1) detail::fail(where + ".interpolation_steps must be >= 1");
@@ -531,8 +537,44 @@ class SkillSimulator {
                              std::to_string(adapted.anchor_optima) + " by match cost");
         targets = adapted.world_T_ee;
         gripper = adapted.gripper;
+        if (method.adaptation == Adaptation::kKeyFrame && !targets.empty()) {
+          // [pre-key frame, then 1 cm steps of the straight line in to the key frame]
+          const se3::Pose world_T_key = targets.front();
+          const se3::Pose pre = pre_key_frame(skill, world_T_key, world_T_frame);
+          const int steps = std::max(1, static_cast<int>(std::ceil(s_.key_frame_approach / 0.01)));
+          targets = detail_policy::task_space_line(pre, world_T_key, steps);
+          targets.insert(targets.begin(), pre);
+          gripper.assign(targets.size(), gripper.front());
+        }
       }
       timings.adapt_s += seconds_since(t_adapt);
+    }
+
+    /// The pose a key-frame method plans to before moving in on its key frame (key_frame_approach): backed off
+    /// along the tool's approach axis for a grasp; for a placement along the demonstrated hand's approach, the
+    /// direction from its key-frame position to the last demonstrated position key_frame_approach or more before
+    /// it, in the fixture's frame (straight up when the demonstration has none).
+    se3::Pose pre_key_frame(const skills::Skill& skill, const se3::Pose& world_T_key,
+                            const std::optional<se3::Pose>& world_T_frame) const {
+      se3::Pose pre = world_T_key;
+      const double d = s_.key_frame_approach;
+      if (!world_T_frame) {
+        pre.translation() -= d * world_T_key.linear().col(2);
+        return pre;
+      }
+      const std::size_t c = anchor_index(skill);
+      auto frame_p_ee = [&](std::size_t t) -> Eigen::Vector3d {
+        return (se3::inverse(skill.object_T_frame[t]) * skill.object_T_ee[t]).translation();
+      };
+      Eigen::Vector3d frame_u = Eigen::Vector3d::Zero();
+      for (std::size_t t = c; t-- > 0;) {
+        frame_u = frame_p_ee(t) - frame_p_ee(c);
+        if (frame_u.norm() >= d) break;
+      }
+      const Eigen::Vector3d world_u = frame_u.norm() > 1e-6 ? Eigen::Vector3d(world_T_frame->linear() * frame_u.normalized())
+                                                            : Eigen::Vector3d::UnitZ();
+      pre.translation() += d * world_u;
+      return pre;
     }
 
     /// 2. The transition to the first target: motion planning to a goal from which the skill can be tracked, or a
@@ -545,10 +587,6 @@ class SkillSimulator {
       // 2. The transition to the first target.
       const auto t_motion = Clock::now();
       if (method.motion_planning) {
-        // NDF+ reaches its key frame directly: the planner must ignore the object it is about to touch.
-        const bool keyframe = method.adaptation == Adaptation::kKeyFrame;
-        if (keyframe && slot.grasp) scene.remove(slot.object);
-        if (keyframe && !slot.grasp) scene.remove(slot.target);
         auto rrt = s_.rrt;
         rrt.seed = derive_seed(seed_, seed_streams::kTransitionRrt, i);
         auto goals = s_.goals;
@@ -681,9 +719,6 @@ class SkillSimulator {
               note_blocker(*contact, i);
             }
         }
-        if (keyframe && slot.grasp) scene.add_cloud(slot.object, observed.cloud(slot.object));
-        if (keyframe && !slot.grasp && observation.clouds.count(slot.target))
-          scene.add_cloud(slot.target, observed.cloud(slot.target));
         if (!r.solved()) {
           // A goal no valid configuration reaches says what it touched (above); a search that gave up does not.
           if (r.status != motion::PlanStatus::kInvalidGoal) touched_movable = true;
@@ -745,8 +780,12 @@ class SkillSimulator {
       if (slot.grasp) allowed_objects.push_back(slot.object);
       for (const auto& o : allowed_objects) allow_hand(o, true);
       // The step at which a placement lets go (computed once, not per tracked step).
+      // (A key-frame skill, the straight line in to its key frame, lets go at its last target.)
+      const bool keyframe = method.adaptation == Adaptation::kKeyFrame;
       const std::optional<std::size_t> release_step =
-          !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill)) : std::nullopt;
+          !slot.grasp && keyframe && !targets.empty() ? std::optional<std::size_t>(targets.size() - 1)
+          : !slot.grasp && releases_at_contact(skill) ? std::optional<std::size_t>(contact_index(skill))
+                                                      : std::nullopt;
       // The held object against the skill's target: the overlap the two clouds' noise explains is allowed.
       const std::optional<double> target_noise = noise_of(slot.target);
       const std::optional<double> held_noise =
@@ -798,7 +837,7 @@ class SkillSimulator {
       if (target_noise)
         for (int l : hand_links) scene.set_link_overlap(slot.target, l, 0.0);
       // A key-frame skill ends at its contact pose: the gripper event happens there.
-      if (failure.empty() && method.adaptation == Adaptation::kKeyFrame)
+      if (failure.empty() && keyframe)
         gripper_event(seg, slot.grasp, skill.name, slot.object, false, skill.object_T_ee[anchor_index(skill)]);
       if (failure.empty() && !seg.path.empty()) sim.segments.push_back(seg);
       if (failure.empty() && !slot.grasp && !sim.held && s_.post_release_retreat > 0.0) {
