@@ -2,12 +2,12 @@
 /// @file skill_simulator.hpp
 /// Stage 4 of plan_task: the skill simulator. Given one skill plan (a skill per skeleton slot), it simulates the
 /// plan skill by skill against the observed scene, failing fast with a reason:
-///   1. hand targets: Algorithm 1 (adapt_skill) adapts the skill to the observed cloud (NDF+: its key frame only;
-///      MimicGen+: the demonstration moved rigidly with the estimated object pose); grasps must close on the
-///      observed points (grasp_closure.hpp);
+///   1. hand targets: Algorithm 1 (adapt_skill) adapts the skill to the observed cloud (NDF+: its key frame only,
+///      approached on a straight line from a pose backed off from it; MimicGen+: the demonstration moved rigidly
+///      with the estimated object pose); grasps must close on the observed points (grasp_closure.hpp);
 ///   2. the transition to the skill's first pose: goal configurations sampled by IK, sorted by whether IK can follow
 ///      the skill (and the lift after a grasp) from them, then RRT-Connect (without motion planning: a straight
-///      Cartesian line tracked by IK);
+///      task-space line followed by resolved-rate control, robot/line_following.hpp);
 ///   3. tracking: the adapted hand poses tracked by IK into joint waypoints, each checked against the observed
 ///      scene, split at gripper events (a grasp attaches the object's cloud to the hand, a release puts it back);
 ///   4. after a grasp, the straight lift off the support; after a release, the retreat.
