@@ -72,8 +72,8 @@ inline void validate(const LineFollowingSettings& s) {
 
 enum class LineFollowingStatus {
   kFollowed,      ///< every waypoint reached: within max_deviation of the line on the way, the tolerances at the end
-  kJointLimit,    ///< the tool left the line with a joint held at its limit
-  kSingularity,   ///< the tool left the line, or one step needed more than max_joint_step, with no joint at a limit
+  kJointLimit,    ///< the tool left the line, or one step needed more than max_joint_step, with a joint at its limit
+  kSingularity,   ///< the same with no joint at a limit
   kStepLimit,     ///< max_control_steps ran out first
 };
 
@@ -195,7 +195,7 @@ LineFollowingResult<R> follow_poses(const R& robot, const typename R::Configurat
                                  : position_error > settings.max_deviation ||
                                        rotation_error > settings.max_rotation_deviation;
       if (off_line || (!last && joint_step > settings.max_joint_step)) {
-        out.status = off_line && at_limit ? LineFollowingStatus::kJointLimit : LineFollowingStatus::kSingularity;
+        out.status = at_limit ? LineFollowingStatus::kJointLimit : LineFollowingStatus::kSingularity;
         std::string joints;
         for (Eigen::Index j = 0; j < q.size(); ++j)
           if (q[j] <= robot.lower_limits()[j] || q[j] >= robot.upper_limits()[j])
