@@ -317,12 +317,11 @@ TEST(SkillSimulator, WithoutMotionPlanningTheTransitionIsAStraightInterpolation)
   EXPECT_LT(se3::distance(arm.tool_pose(first.path.back()), first.hand_targets.back()).translation,
             settings.line_following.position_tolerance);
   Q previous = start.q;
-  for (const Q& q : first.path) {
-    EXPECT_LT((q - previous).cwiseAbs().maxCoeff(), settings.line_following.max_joint_step);
-    EXPECT_LE(se3::distance(arm.tool_pose(q), first.hand_targets[static_cast<std::size_t>(&q - first.path.data())])
-                  .translation,
+  for (std::size_t k = 0; k < first.path.size(); ++k) {
+    EXPECT_LT((first.path[k] - previous).cwiseAbs().maxCoeff(), settings.line_following.max_joint_step);
+    EXPECT_LE(se3::distance(arm.tool_pose(first.path[k]), first.hand_targets[k]).translation,
               settings.line_following.max_deviation);
-    previous = q;
+    previous = first.path[k];
   }
   // Every interpolated hand target lies on the straight segment from the start's hand to that pose
   // (se3::interpolate_line).

@@ -144,7 +144,7 @@ inline void validate(const SkillSimulationSettings& s, const std::string& where)
   non_negative(s.lift_height, "lift_height");
   non_negative(s.min_partial_lift, "min_partial_lift");
   if (s.interpolation_steps < 1) detail::fail(where + ".interpolation_steps must be >= 1");
-  robot::validate(s.line_following);
+  robot::validate(s.line_following, where + ".line_following");
   if (s.lift_steps < 1) detail::fail(where + ".lift_steps must be >= 1");
   if (s.untrackable_goal_rounds < 0) detail::fail(where + ".untrackable_goal_rounds must be >= 0");
 }
@@ -182,17 +182,22 @@ struct Simulation {
   std::vector<PlanSegment<Configuration>> segments;
 };
 
-inline std::vector<se3::Pose> straight_line(const se3::Pose& from, const se3::Pose& to, int steps) {
+/// `steps` poses interpolate(from, to, i / steps), i = 1..steps (from exclusive, to inclusive).
+template <class Interpolate>
+std::vector<se3::Pose> poses_between(const se3::Pose& from, const se3::Pose& to, int steps, Interpolate interpolate) {
   std::vector<se3::Pose> out;
-  for (int i = 1; i <= steps; ++i) out.push_back(se3::interpolate(from, to, static_cast<double>(i) / steps));
+  for (int i = 1; i <= steps; ++i) out.push_back(interpolate(from, to, static_cast<double>(i) / steps));
   return out;
 }
 
-/// `steps` poses on the straight task-space line from `from` (exclusive) to `to` (se3::interpolate_line).
+/// `steps` poses on the screw motion from `from` to `to` (se3::interpolate).
+inline std::vector<se3::Pose> straight_line(const se3::Pose& from, const se3::Pose& to, int steps) {
+  return poses_between(from, to, steps, se3::interpolate);
+}
+
+/// `steps` poses on the straight task-space line from `from` to `to` (se3::interpolate_line).
 inline std::vector<se3::Pose> task_space_line(const se3::Pose& from, const se3::Pose& to, int steps) {
-  std::vector<se3::Pose> out;
-  for (int i = 1; i <= steps; ++i) out.push_back(se3::interpolate_line(from, to, static_cast<double>(i) / steps));
-  return out;
+  return poses_between(from, to, steps, se3::interpolate_line);
 }
 
 /// The targets tracked between two consecutive skill targets: `to` itself, or straight sub-steps of at most 1 cm and

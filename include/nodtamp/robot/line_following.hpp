@@ -50,10 +50,10 @@ struct LineFollowingSettings {
   int max_control_steps = 20000;       ///< in all; the follower stops with kStepLimit beyond it
 };
 
-/// Throws InvalidArgument naming the first setting out of range.
-inline void validate(const LineFollowingSettings& s) {
-  auto positive = [](double v, const char* name) {
-    if (!(v > 0.0) || !std::isfinite(v)) detail::fail(std::string("LineFollowingSettings.") + name + " must be positive");
+/// Throws InvalidArgument naming the first setting out of range (prefixed by `where`).
+inline void validate(const LineFollowingSettings& s, const std::string& where = "LineFollowingSettings") {
+  auto positive = [&](double v, const char* name) {
+    if (!(v > 0.0) || !std::isfinite(v)) detail::fail(where + "." + name + " must be > 0 and finite");
   };
   positive(s.max_translation_step, "max_translation_step");
   positive(s.max_rotation_step, "max_rotation_step");
@@ -64,10 +64,10 @@ inline void validate(const LineFollowingSettings& s) {
   positive(s.rotation_tolerance, "rotation_tolerance");
   positive(s.max_joint_step, "max_joint_step");
   if (!(s.posture_gain >= 0.0 && s.posture_gain < 1.0))
-    detail::fail("LineFollowingSettings.posture_gain must lie in [0, 1)");
-  if (s.corrections < 1) detail::fail("LineFollowingSettings.corrections must be >= 1");
-  if (s.final_corrections < 1) detail::fail("LineFollowingSettings.final_corrections must be >= 1");
-  if (s.max_control_steps < 1) detail::fail("LineFollowingSettings.max_control_steps must be >= 1");
+    detail::fail(where + ".posture_gain must lie in [0, 1)");
+  if (s.corrections < 1) detail::fail(where + ".corrections must be >= 1");
+  if (s.final_corrections < 1) detail::fail(where + ".final_corrections must be >= 1");
+  if (s.max_control_steps < 1) detail::fail(where + ".max_control_steps must be >= 1");
 }
 
 enum class LineFollowingStatus {
@@ -103,16 +103,17 @@ struct LineFollowingResult {
 namespace detail_line {
 
 /// One control step towards `target`: a damped-least-squares step with the posture term in J's null space, then
-/// corrections without it; joints at a limit whose step points outward are frozen (active set). Returns the pose
-/// error left; `at_limit` says whether a frozen joint was needed.
+/// corrections without it; joints at a limit whose step points outward are frozen (active set). world_T_tool is
+/// tool_pose(q) on entry and on return (forward kinematics once per correction). Returns the pose error left;
+/// `at_limit` says whether a frozen joint was needed.
 template <Robot R>
 Eigen::Matrix<double, 6, 1> control_step(const R& robot, const se3::Pose& target, const LineFollowingSettings& s,
                                          int corrections, const typename R::Configuration& posture_target,
-                                         typename R::Configuration& q, bool& at_limit) {
+                                         typename R::Configuration& q, se3::Pose& world_T_tool, bool& at_limit) {
   using Configuration = typename R::Configuration;
   const auto lo = robot.lower_limits();
   const auto hi = robot.upper_limits();
-  Eigen::Matrix<double, 6, 1> e = detail_ik::pose_error(robot.tool_pose(q), target);
+  Eigen::Matrix<double, 6, 1> e = detail_ik::pose_error(world_T_tool, target);
   at_limit = false;
   for (int c = 0; c < corrections; ++c) {
     if (c > 0 && e.head<3>().norm() < 0.1 * s.position_tolerance && e.tail<3>().norm() < 0.1 * s.rotation_tolerance)
@@ -140,7 +141,8 @@ Eigen::Matrix<double, 6, 1> control_step(const R& robot, const se3::Pose& target
       at_limit = true;
     }
     q = (q + step).cwiseMax(lo).cwiseMin(hi);
-    e = detail_ik::pose_error(robot.tool_pose(q), target);
+    world_T_tool = robot.tool_pose(q);
+    e = detail_ik::pose_error(world_T_tool, target);
   }
   return e;
 }
@@ -163,7 +165,8 @@ LineFollowingResult<R> follow_poses(const R& robot, const typename R::Configurat
   const typename R::Configuration posture_target =
       settings.posture == LineFollowingSettings::Posture::kStart ? start
                                                                  : typename R::Configuration(0.5 * (robot.lower_limits() + robot.upper_limits()));
-  se3::Pose from = robot.tool_pose(q);
+  se3::Pose world_T_tool = robot.tool_pose(q);
+  se3::Pose from = world_T_tool;
   for (std::size_t k = 0; k < waypoints.size(); ++k) {
     const se3::Pose& to = waypoints[k];
     const auto d = se3::distance(from, to);
@@ -184,7 +187,7 @@ LineFollowingResult<R> follow_poses(const R& robot, const typename R::Configurat
       const bool last = k + 1 == waypoints.size() && i == n;
       const Eigen::Matrix<double, 6, 1> e = detail_line::control_step(
           robot, target, settings, last ? settings.final_corrections : settings.corrections, posture_target, q,
-          at_limit);
+          world_T_tool, at_limit);
       const double position_error = e.head<3>().norm();
       const double rotation_error = e.tail<3>().norm();
       out.max_position_error = std::max(out.max_position_error, position_error);
