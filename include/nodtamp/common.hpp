@@ -50,6 +50,8 @@ inline constexpr SeedStream kMoreGoalRounds{1, 0, 7919};       ///< further goal
 inline constexpr SeedStream kAdaptStep{7919, 0, 1};            ///< adapt_skill's per-step optimization (index: step)
 inline constexpr SeedStream kAnchorRetry{1, 0, 104729};        ///< adapt_skill's anchor-check retries (index: retry)
 inline constexpr SeedStream kGoalIk{1000003, 0, 1};            ///< sample_goal_configurations' IK calls (index: call)
+inline constexpr SeedStream kLookMotion{1009, 3, 1};           ///< gather_views: a look's motion and goal IK (index: attempt)
+inline constexpr SeedStream kCloudFusion{1013, 5, 1};          ///< fuse_clouds' subsample (index: look)
 }  // namespace seed_streams
 
 /// Thrown for invalid input; the message says which argument and why.

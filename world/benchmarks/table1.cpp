@@ -4,7 +4,7 @@
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
 //          [--seed S] [--field analytic|neural] [--model PATH] [--executor kinematic|mujoco] [--views K] [--noise METRES]
 //          [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M]
-//          [--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR]
+//          [--skill-collisions on|off] [--grasp-closure on|off] [--wrist-camera on|off] [--finger-spheres panda-md|finger-box] [--demos DIR]
 //          [--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]]
 //          [--csv PATH] [--examples N] [--quiet] [--min-success-rate R]
 // From records (the table of a finished run, or of the merged shards of one):
@@ -65,6 +65,7 @@ struct Options {
   double overlap_sigmas = policy::PolicySettings{}.simulation.noise_overlap_sigmas;  ///< SkillSimulationSettings::noise_overlap_sigmas
   bool skill_collisions = policy::PolicySettings{}.simulation.check_skill_collisions;  ///< SkillSimulationSettings::check_skill_collisions
   bool grasp_closure = policy::PolicySettings{}.grasp_closure.enabled;  ///< PolicySettings::grasp_closure.enabled
+  bool wrist_camera = false;  ///< world::TrialSettings::wrist_camera.enabled: look before planning
   /// world::TrialSettings::planning_fingers: the planner's finger spheres
   robot::PandaArm::FingerSpheres planning_fingers = world::TrialSettings{}.planning_fingers;
   bool deterministic = false;  ///< evaluation::use_iteration_limits_only: outcomes from the seed alone
@@ -85,7 +86,7 @@ struct Options {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--seed S] "
                "[--field analytic|neural] [--model PATH] [--executor kinematic|mujoco] [--views K] [--noise M] [--mug-set S] "
                "[--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] "
-               "[--skill-collisions on|off] [--grasp-closure on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] "
+               "[--skill-collisions on|off] [--grasp-closure on|off] [--wrist-camera on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] "
                "[--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]] [--csv PATH] [--examples N] "
                "[--quiet] [--min-success-rate R]\n"
                "       table1 --from-records FILE... [--records MERGED] [--expect-records FILE] [--csv PATH] "
@@ -126,6 +127,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--overlap-sigmas") o.overlap_sigmas = std::stod(value());
       else if (a == "--skill-collisions") o.skill_collisions = on_off(a, value());
       else if (a == "--grasp-closure") o.grasp_closure = on_off(a, value());
+      else if (a == "--wrist-camera") o.wrist_camera = on_off(a, value());
       else if (a == "--finger-spheres") {
         const std::string v = value();
         if (v != "panda-md" && v != "finger-box") usage("--finger-spheres must be panda-md or finger-box");
@@ -223,6 +225,7 @@ eval::RecordFileHeader header_of(const Options& o) {
                           {"overlap_sigmas", o.overlap_sigmas},
                           {"skill_collisions", o.skill_collisions},
                           {"grasp_closure", o.grasp_closure},
+                          {"wrist_camera", o.wrist_camera},
                           {"finger_spheres", o.planning_fingers == robot::PandaArm::FingerSpheres::kPandaMd ? "panda-md" : "finger-box"},
                           {"limits", o.deterministic ? "iterations" : "time"}};
   h.trial_set = {o.tasks, o.methods, o.trials, o.seed};
@@ -273,7 +276,11 @@ int run(const Options& o, const Field& field) {
   world::ObservationSettings observation;
   observation.cameras.resize(static_cast<std::size_t>(o.views));
   observation.noise_sigma = o.noise;
-  const auto library = policy::make_feature_library(field, world::skills_from_demonstrations(o.demos, observation));
+  world::WristCameraSettings wrist_camera;
+  wrist_camera.enabled = o.wrist_camera;  // the demonstrations are observed as the trials are: with the looks
+  const skills::SegmentationSettings segmentation;
+  const auto library =
+      policy::make_feature_library(field, world::skills_from_demonstrations(o.demos, observation, segmentation, wrist_camera));
   const std::vector<eval::TrialSpec> specs = eval::select_shard(header.trial_set.specs(), o.shard);
   std::optional<eval::RecordWriter> writer;
   if (!o.records.empty()) writer.emplace(o.records, header);
@@ -292,6 +299,7 @@ int run(const Options& o, const Field& field) {
     settings.policy.seed = spec.seed;
     settings.policy.enumeration.max_grasp_retries = o.grasp_retries;
     settings.policy.grasp_closure.enabled = o.grasp_closure;
+    settings.wrist_camera.enabled = o.wrist_camera;
     settings.policy.observed.cloud_smoothing.radius = o.smoothing;
     settings.policy.observed.cloud_radius = o.cloud_radius;
     settings.policy.simulation.noise_overlap_sigmas = o.overlap_sigmas;

@@ -12,7 +12,8 @@ namespace nodtamp::policy {
 /// One piece of a plan, executed in order.
 template <class Configuration>
 struct PlanSegment {
-  enum class Kind { kMotion, kInterpolation, kSkill, kCloseGripper, kOpenGripper };
+  /// kLook: the wrist camera observes at path.front() (the arm does not move; `object` names what it looks at).
+  enum class Kind { kMotion, kInterpolation, kSkill, kCloseGripper, kOpenGripper, kLook };
   Kind kind = Kind::kMotion;
   std::vector<Configuration> path;     ///< joint waypoints (motion, interpolation, skill)
   std::vector<se3::Pose> hand_targets; ///< the tracked hand poses (skill, interpolation)
@@ -24,8 +25,8 @@ struct PlanSegment {
 };
 
 inline const char* segment_kind_name(int kind) {
-  static const char* names[] = {"motion", "interpolation", "skill", "close gripper", "open gripper"};
-  return kind >= 0 && kind < 5 ? names[kind] : "?";
+  static const char* names[] = {"motion", "interpolation", "skill", "close gripper", "open gripper", "look"};
+  return kind >= 0 && kind < 6 ? names[kind] : "?";
 }
 
 struct PolicyTimings {

@@ -13,35 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "nodtamp/perception/depth_camera.hpp"
 #include "nodtamp/world/geometry.hpp"
 #include "nodtamp/world/objects.hpp"
 
 namespace nodtamp::world {
 
-struct DepthCamera {
-  se3::Pose world_T_camera = se3::Pose::Identity();
-  int width = 160;
-  int height = 120;
-  double vertical_fov = 0.9;  ///< radians
-  double max_range = 3.0;     ///< metres; farther hits are dropped
-
-  /// A camera at `eye` looking at `target`, image "up" as close to `up` as possible.
-  static DepthCamera look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
-                             const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ(), int width = 160, int height = 120) {
-    const Eigen::Vector3d z = (target - eye).normalized();
-    Eigen::Vector3d x = z.cross(up);
-    if (x.norm() < 1e-9) x = z.cross(Eigen::Vector3d::UnitX());
-    x.normalize();
-    const Eigen::Vector3d y = z.cross(x);
-    Eigen::Matrix3d R;
-    R << x, y, z;
-    DepthCamera c;
-    c.world_T_camera = se3::make_pose(R, eye);
-    c.width = width;
-    c.height = height;
-    return c;
-  }
-};
+/// The cameras are the library's pinhole model (perception/depth_camera.hpp).
+using perception::DepthCamera;
 
 /// Four views around a table workspace centred at (0.55, 0, 0): front, left, right and top.
 inline std::vector<DepthCamera> default_cameras(int width = 160, int height = 120) {
@@ -81,19 +60,15 @@ inline TriangleBvh build_scene_bvh(const World& world, int skip_body = -1) {
 
 /// Renders one camera: per body, the visible surface points (noise-free), world frame.
 inline std::vector<std::vector<Eigen::Vector3d>> render(const TriangleBvh& bvh, int num_bodies, const DepthCamera& cam) {
-  if (cam.width <= 0 || cam.height <= 0 || !(cam.vertical_fov > 0.0 && cam.vertical_fov < 3.0))
-    detail::fail("DepthCamera: width and height must be > 0, vertical_fov in (0, 3) rad");
-  se3::require_pose(cam.world_T_camera, "DepthCamera pose");
+  perception::validate(cam, "DepthCamera");
   std::vector<std::vector<Eigen::Vector3d>> out(static_cast<std::size_t>(num_bodies));
-  const double f = 0.5 * cam.height / std::tan(0.5 * cam.vertical_fov);
-  const double cx = 0.5 * cam.width, cy = 0.5 * cam.height;
-  const Eigen::Matrix3d R = cam.world_T_camera.linear();
   const Eigen::Vector3d o = cam.world_T_camera.translation();
   for (int v = 0; v < cam.height; ++v) {
     for (int u = 0; u < cam.width; ++u) {
-      const Eigen::Vector3d d = R * Eigen::Vector3d((u + 0.5 - cx) / f, (v + 0.5 - cy) / f, 1.0);
-      const RayHit hit = bvh.intersect(o, d, cam.max_range / d.norm() * 1.0);
-      if (hit.hit && hit.tag >= 0 && hit.tag < num_bodies) out[static_cast<std::size_t>(hit.tag)].push_back(o + hit.t * d);
+      const Eigen::Vector3d d = cam.pixel_direction(u, v);  // camera-frame z = 1: the hit's t is its depth
+      const RayHit hit = bvh.intersect(o, d, cam.max_range / d.norm());
+      if (hit.hit && hit.t >= cam.min_range && hit.tag >= 0 && hit.tag < num_bodies)
+        out[static_cast<std::size_t>(hit.tag)].push_back(o + hit.t * d);
     }
   }
   return out;

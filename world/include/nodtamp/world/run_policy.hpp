@@ -18,6 +18,7 @@
 #include "nodtamp/world/demonstrations.hpp"
 #include "nodtamp/world/executor.hpp"
 #include "nodtamp/world/tasks.hpp"
+#include "nodtamp/world/wrist_camera.hpp"
 
 namespace nodtamp::world {
 
@@ -32,10 +33,13 @@ inline const char* category_name(Category c) {
 }
 
 /// Skills of the demonstration files in `demo_dir`: each demonstration's scene is rebuilt as recorded (mug 0 at
-/// its step-0 pose), observed with `observation`, and the demonstration segmented against those clouds.
+/// its step-0 pose), observed with `observation` (and, with wrist_camera.enabled, the wrist camera's looks at the
+/// mug from the arm's ready configuration, as a trial looks: the skills then describe the object as completely as
+/// the trials will see it), and the demonstration segmented against those clouds.
 inline std::vector<skills::Skill> skills_from_demonstrations(const std::string& demo_dir,
-                                                             const ObservationSettings& observation = {},
-                                                             const skills::SegmentationSettings& segmentation = {}) {
+                                                             const ObservationSettings& observation,
+                                                             const skills::SegmentationSettings& segmentation,
+                                                             const WristCameraSettings& wrist_camera) {
   std::vector<skills::Skill> library;
   const std::pair<DemoKind, const char*> files[] = {{DemoKind::kRimToBin, "rim_grasp_to_bin.txt"},
                                                     {DemoKind::kHandleToCabinet, "handle_grasp_to_cabinet.txt"}};
@@ -51,12 +55,31 @@ inline std::vector<skills::Skill> skills_from_demonstrations(const std::string& 
     std::map<std::string, descriptor::Points> clouds;
     for (const auto& c : observe(scene.world, observation))
       if (c.world_points.cols() > 0) clouds[c.name] = c.world_points;
+    if (wrist_camera.enabled && !observation.full_surface) {
+      policy::Observation seen;
+      seen.clouds = clouds;
+      for (const auto& b : scene.world.bodies) seen.categories[b.name] = category_name(b.category);
+      auto observe_view = [&](const DepthCamera& camera, int look) {
+        return observe_wrist_view(scene.world, camera, observation, look);
+      };
+      const robot::PandaArm arm;
+      clouds = policy::gather_views(arm, robot::PandaArm::ready(), seen, observation.cameras, {"mug"},
+                                    wrist_camera.camera, observe_view, wrist_camera.looks)
+                   .observation.clouds;
+    }
     std::map<std::string, std::string> categories = demo.categories;
     for (const auto& b : scene.world.bodies) categories.emplace(b.name, category_name(b.category));
     auto skills = skills::segment(demo.demonstration, clouds, categories, segmentation);
     for (auto& s : skills) library.push_back(std::move(s));
   }
   return library;
+}
+
+/// The demonstrations observed by the fixed cameras alone.
+inline std::vector<skills::Skill> skills_from_demonstrations(const std::string& demo_dir,
+                                                             const ObservationSettings& observation = {},
+                                                             const skills::SegmentationSettings& segmentation = {}) {
+  return skills_from_demonstrations(demo_dir, observation, segmentation, WristCameraSettings{});
 }
 
 /// What the planner may know of a task scene: segmented clouds, categories, fixture poses, the table top.
@@ -103,6 +126,7 @@ bool execute_plan(AnyExecutor& executor, const policy::PolicyPlan<Configuration>
       case Kind::kOpenGripper:
         ok = executor.open_gripper(segment.opening > 0.0 ? segment.opening : robot::PandaArm::kMaxFingerOpening);
         break;
+      case Kind::kLook: break;  // the wrist camera observed here when the plan was made; the arm stands still
       default: ok = executor.follow_joint_path(segment.path); break;
     }
     if (!ok) return false;
@@ -121,6 +145,8 @@ struct TrialSettings {
   /// covers the executor's finger box exactly where panda.md's leave its inner corners out. Side by side over
   /// Table 1 (docs/policy.md) the two give the same success rates.
   robot::PandaArm::FingerSpheres planning_fingers = robot::PandaArm::FingerSpheres::kPandaMd;
+  /// A camera on the hand: looks before planning at goal objects the fixed cameras do not see well enough.
+  WristCameraSettings wrist_camera{};
 };
 
 template <class Configuration>
@@ -133,7 +159,9 @@ struct TrialResult {
   double observe_ms = 0.0;
   double execute_ms = 0.0;   ///< wall time of the execution (with physics: the simulation)
   double simulated_s = 0.0;  ///< simulated time of the execution (0 for the kinematic executor)
-  std::vector<ObjectCloud> clouds;
+  std::vector<ObjectCloud> clouds;  ///< what the planner was given (with looks: the fused clouds)
+  std::vector<policy::LookRecord> looks;  ///< the wrist camera's looks, in order (their segments lead the plan)
+  double look_ms = 0.0;  ///< choosing the views, planning the motions there and observing (not in plan_ms)
   std::vector<TraceEvent> trace;
   Eigen::Vector3d final_tool_position = Eigen::Vector3d::Zero();  ///< where the executor stopped
 };
@@ -149,8 +177,32 @@ TrialResult<robot::PandaArm::Configuration> plan_trial(const Task& task, const F
   const auto t0 = Clock::now();
   out.clouds = observe(task.scene.world, settings.observation);
   out.observe_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-  const policy::Observation obs = policy_observation(task.scene.world, out.clouds);
+  policy::Observation obs = policy_observation(task.scene.world, out.clouds);
   const robot::PandaArm arm(se3::Pose::Identity(), robot::PandaArm::kMaxFingerOpening, settings.planning_fingers);
+  robot::PandaArm::Configuration q_start = task.scene.start;
+  std::vector<policy::PlanSegment<robot::PandaArm::Configuration>> look_segments;
+  std::vector<std::string> look_log;
+  if (settings.wrist_camera.enabled && !settings.observation.full_surface) {
+    const auto t_look = Clock::now();
+    std::vector<std::string> objects;
+    for (const auto& g : task.goals) objects.push_back(g.object);
+    policy::LookSettings looks = settings.wrist_camera.looks;
+    looks.seed = settings.policy.seed;
+    looks.min_object_points = settings.min_object_points;
+    auto observe_view = [&](const DepthCamera& camera, int look) {
+      return observe_wrist_view(task.scene.world, camera, settings.observation, look);
+    };
+    auto gathered = policy::gather_views(arm, q_start, obs, settings.observation.cameras, objects,
+                                         settings.wrist_camera.camera, observe_view, looks);
+    obs = std::move(gathered.observation);
+    q_start = gathered.q_end;
+    look_segments = std::move(gathered.segments);
+    look_log = std::move(gathered.log);
+    out.looks = std::move(gathered.looks);
+    for (auto& c : out.clouds)  // the picture shows what the planner was given
+      if (const auto it = obs.clouds.find(c.name); it != obs.clouds.end()) c.world_points = it->second;
+    out.look_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_look).count();
+  }
   const auto t1 = Clock::now();
   // An object no camera sees cannot be planned for: a failed trial (plan_task would reject the input).
   std::string unseen;
@@ -163,11 +215,13 @@ TrialResult<robot::PandaArm::Configuration> plan_trial(const Task& task, const F
     break;
   }
   if (unseen.empty()) {
-    out.plan = policy::plan_task(arm, task.scene.start, obs, policy_goal(task), field, library, settings.policy);
+    out.plan = policy::plan_task(arm, q_start, obs, policy_goal(task), field, library, settings.policy);
   } else {
     out.plan.failure = unseen;
     out.plan.log.push_back(unseen);
   }
+  out.plan.log.insert(out.plan.log.begin(), look_log.begin(), look_log.end());
+  if (out.plan.success) out.plan.segments.insert(out.plan.segments.begin(), look_segments.begin(), look_segments.end());
   out.plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
   return out;
 }
@@ -251,6 +305,7 @@ viz::PlanPicture picture_of(const Task& task, const TrialResult<Configuration>& 
   pic.arm_key_frames.push_back(arm_polyline(last_q));  // the start
   Eigen::Vector3d last = arm.tool_pose(task.scene.start).translation();
   for (const auto& seg : trial.plan.segments) {
+    if (seg.kind == Kind::kLook) continue;
     if (seg.kind == Kind::kCloseGripper || seg.kind == Kind::kOpenGripper) {
       pic.key_frames.push_back(last);
       pic.arm_key_frames.push_back(arm_polyline(last_q));  // grasp or release

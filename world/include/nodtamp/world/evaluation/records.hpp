@@ -99,6 +99,8 @@ struct MugRecord {
 struct TrialTiming {
   double observe_ms = 0, plan_ms = 0, search_ms = 0, adapt_ms = 0, motion_ms = 0;
   double execute_ms = 0, simulated_s = 0;  ///< the execution: wall time, and simulated time (physics only)
+  double look_ms = 0;       ///< the wrist camera's looks: views chosen, motions planned, observations (not in plan_ms)
+  double look_motion_rad = 0;  ///< joint-space length of the motions to the looks' views
   bool operator==(const TrialTiming&) const = default;
 };
 
@@ -112,6 +114,7 @@ struct TrialRecord {
   std::string failure_kind;  ///< "ok" on success
   std::string reason;
   int plans_tried = 0, grasp_retries = 0;
+  int looks = 0;  ///< the wrist camera's looks before planning
   TrialTiming timing;
   bool operator==(const TrialRecord&) const = default;
 };
@@ -133,11 +136,12 @@ inline Json to_json(const TrialRecord& r) {
   return Json{{"index", r.index}, {"task", r.task}, {"method", r.method}, {"field", r.field},
               {"executor", r.executor}, {"seed", r.seed}, {"mugs", mugs}, {"success", r.success},
               {"failure_kind", r.failure_kind}, {"reason", r.reason}, {"plans_tried", r.plans_tried},
-              {"grasp_retries", r.grasp_retries},
+              {"grasp_retries", r.grasp_retries}, {"looks", r.looks},
               {"timing", Json{{"observe_ms", r.timing.observe_ms}, {"plan_ms", r.timing.plan_ms},
                               {"search_ms", r.timing.search_ms}, {"adapt_ms", r.timing.adapt_ms},
                               {"motion_ms", r.timing.motion_ms}, {"execute_ms", r.timing.execute_ms},
-                              {"simulated_s", r.timing.simulated_s}}}};
+                              {"simulated_s", r.timing.simulated_s}, {"look_ms", r.timing.look_ms},
+                              {"look_motion_rad", r.timing.look_motion_rad}}}};
 }
 
 /// Reads a record from its JSON; a missing or mistyped field throws nlohmann::json's exception (read_record_file
@@ -160,10 +164,12 @@ inline TrialRecord record_from_json(const Json& j) {
   r.reason = j.at("reason").get<std::string>();
   r.plans_tried = j.at("plans_tried").get<int>();
   r.grasp_retries = j.at("grasp_retries").get<int>();
+  r.looks = j.value("looks", 0);  // absent from records before the wrist camera
   const Json& t = j.at("timing");
   r.timing = {t.at("observe_ms").get<double>(), t.at("plan_ms").get<double>(), t.at("search_ms").get<double>(),
               t.at("adapt_ms").get<double>(), t.at("motion_ms").get<double>(),
-              t.value("execute_ms", 0.0), t.value("simulated_s", 0.0)};  // absent from records before the physics executor
+              t.value("execute_ms", 0.0), t.value("simulated_s", 0.0),  // absent before the physics executor
+              t.value("look_ms", 0.0), t.value("look_motion_rad", 0.0)};  // absent before the wrist camera
   return r;
 }
 

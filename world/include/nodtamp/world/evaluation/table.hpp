@@ -45,6 +45,8 @@ struct Cell {
   int trials = 0, successes = 0;
   std::vector<double> plan_ms;
   std::vector<double> execute_ms, simulated_s;  ///< the execution's wall time and simulated time (physics)
+  int looks = 0;                                ///< the wrist camera's looks, all trials
+  std::vector<double> look_ms, look_motion_rad; ///< per trial
   std::map<std::string, int> failures;  ///< failure kind -> count
   std::vector<std::string> examples;    ///< "seed S: reason" of the first failures, in seed order
   double rate() const { return trials ? static_cast<double>(successes) / trials : 0.0; }
@@ -59,6 +61,9 @@ inline std::map<std::string, std::map<std::string, Cell>> cells_of(const std::ve
     c.successes += r.success;
     c.plan_ms.push_back(r.timing.plan_ms);
     c.execute_ms.push_back(r.timing.execute_ms);
+    c.looks += r.looks;
+    c.look_ms.push_back(r.timing.look_ms);
+    c.look_motion_rad.push_back(r.timing.look_motion_rad);
     c.simulated_s.push_back(r.timing.simulated_s);
     if (r.success) continue;
     ++c.failures[r.failure_kind];
@@ -135,6 +140,21 @@ inline std::string format_table(const RecordFileHeader& header, const std::vecto
     out += "| " + t + " |";
     for (const auto& m : ts.methods) out += format(" %.0f |", median_of(cell(t, m).plan_ms));
     out += "\n";
+  }
+  bool looked = false;
+  for (const TrialRecord& r : records) looked = looked || r.looks > 0;
+  if (looked) {  // the wrist camera: how often it looked and what that added
+    out += "\nWrist-camera looks: looks per trial / median added ms (views, motions, observations) / median motion rad "
+           "to the views:\n\n" + detail_table::header_row(ts.methods);
+    for (const auto& t : ts.tasks) {
+      out += "| " + t + " |";
+      for (const auto& m : ts.methods) {
+        const Cell c = cell(t, m);
+        out += format(" %.2f / %.0f / %.1f |", c.trials ? static_cast<double>(c.looks) / c.trials : 0.0,
+                      median_of(c.look_ms), median_of(c.look_motion_rad));
+      }
+      out += "\n";
+    }
   }
   bool simulated = false;
   for (const TrialRecord& r : records) simulated = simulated || r.timing.simulated_s > 0.0;

@@ -35,8 +35,11 @@ TrialRecord make_record(const TrialSpec& spec, const Task& task, const TrialResu
   r.reason = result.reason;
   r.plans_tried = result.plan.plans_tried;
   r.grasp_retries = result.plan.grasp_retries;
+  r.looks = static_cast<int>(result.looks.size());
+  double look_motion = 0.0;
+  for (const auto& look : result.looks) look_motion += look.path_length;
   r.timing = {result.observe_ms, result.plan_ms, 1e3 * result.plan.timings.search_s, 1e3 * result.plan.timings.adapt_s,
-              1e3 * result.plan.timings.motion_s, result.execute_ms, result.simulated_s};
+              1e3 * result.plan.timings.motion_s, result.execute_ms, result.simulated_s, result.look_ms, look_motion};
   return r;
 }
 
