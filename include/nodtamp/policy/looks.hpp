@@ -64,6 +64,9 @@ struct LookSettings {
   double support_band = 0.2;
   perception::FusionSettings fusion{};    ///< how each object's clouds are joined
   double cloud_radius = 0.005;            ///< the look motions' collision scene: each point a sphere of this radius
+  /// m kept between the arm and every observed point on the way to a view and at it: the look will see more of the
+  /// objects near the view (their unseen sides), and the plan starts where the look stood.
+  double clearance = 0.02;
   perception::VisibilityGridSettings grid{};
   perception::ViewCandidateSettings views{};
   motion::RrtConnectSettings rrt{.time_limit_s = 0.5};  ///< per view tried
@@ -82,6 +85,7 @@ inline void validate(const LookSettings& s, const std::string& where) {
   if (s.max_view_attempts < 1) detail::fail(where + ".max_view_attempts must be >= 1");
   if (!(s.region_margin >= 0.0) || !std::isfinite(s.region_margin)) detail::fail(where + ".region_margin must be >= 0 and finite");
   if (!(s.cloud_radius > 0.0) || !std::isfinite(s.cloud_radius)) detail::fail(where + ".cloud_radius must be > 0 and finite");
+  if (!(s.clearance >= 0.0) || !std::isfinite(s.clearance)) detail::fail(where + ".clearance must be >= 0 and finite");
   if (!(s.support_band > 0.0) || !std::isfinite(s.support_band)) detail::fail(where + ".support_band must be > 0 and finite");
   perception::validate(s.grid, where + ".grid");
   perception::validate(s.fusion, where + ".fusion");
@@ -247,7 +251,9 @@ LookResult<typename R::Configuration> gather_views(const R& robot, const typenam
 
     // Candidates in gain order; the first reachable one is taken.
     const auto views = perception::rank_views(grid, need.mask, need.target, wrist.camera, settings.views);
-    collision::Scene<R> scene(robot);
+    collision::SceneSettings scene_settings;
+    scene_settings.clearance = settings.clearance;
+    collision::Scene<R> scene(robot, scene_settings);
     for (const auto& [name, cloud] : out.observation.clouds) scene.add_cloud(name, cloud, settings.cloud_radius);
     for (const auto& [name, box] : out.observation.boxes) scene.add_box(name, box.world_T_box, box.half_extents);
     std::optional<motion::PlanResult<Configuration>> reached;
