@@ -4,7 +4,7 @@
 /// (fixed cameras calibrated, a wrist camera from forward kinematics), so the clouds need no registration: the
 /// fused cloud is their union thinned to one point per voxel (a point drawn at random among the voxel's, so that each
 /// kept point carries its camera's noise as it was), then to a point budget by a uniform random subset.
-/// Why thin: a wrist camera 0.3 m from an object samples it about three times as densely as a fixed camera a metre
+/// Why thin: a wrist camera 0.3 m from an object samples it at a third of the spacing of a fixed camera a metre
 /// away, and descriptors, centroids and radii computed from points weight the densely seen side: one look at a mug
 /// seen well by four fixed cameras turned 3 of 6 handle grasps into misses before fusion thinned its clouds.
 

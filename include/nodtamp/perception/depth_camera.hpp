@@ -36,7 +36,10 @@ struct DepthCamera {
   /// Image coordinates (continuous: pixel (u, v) spans [u, u + 1) x [v, v + 1)) and depth of a world point, or
   /// nullopt when it lies behind the camera or outside the image.
   std::optional<Eigen::Vector3d> project(const Eigen::Vector3d& world_point) const {
-    const Eigen::Vector3d p = world_T_camera.inverse() * world_point;
+    return project_camera_point(world_T_camera.inverse() * world_point);
+  }
+  /// project() of a point given in the camera frame (callers projecting many points invert the pose once).
+  std::optional<Eigen::Vector3d> project_camera_point(const Eigen::Vector3d& p) const {
     if (!(p.z() > 1e-9)) return std::nullopt;
     const double f = focal_px();
     const double x = f * p.x() / p.z() + 0.5 * width, y = f * p.y() / p.z() + 0.5 * height;

@@ -205,10 +205,11 @@ class VisibilityGrid {
 
   /// Unknown voxels the camera looked through, in front of (or at) the surface it observed there, become free.
   void carve_free(const DepthCamera& camera, const std::vector<float>& depth) {
+    const se3::Pose camera_T_world = camera.world_T_camera.inverse();
     for (std::size_t i = 0; i < cells_.size(); ++i) {
       if (cells_[i] != Visibility::kUnknown) continue;
       const Eigen::Vector3d c = centre(static_cast<long>(i));
-      const auto pixel = camera.project(c);
+      const auto pixel = camera.project_camera_point(camera_T_world * c);
       if (!pixel) continue;
       const double z = pixel->z();
       if (z < camera.min_range || (c - camera.world_T_camera.translation()).norm() > camera.max_range) continue;

@@ -59,12 +59,8 @@ inline std::vector<skills::Skill> skills_from_demonstrations(const std::string& 
       policy::Observation seen;
       seen.clouds = clouds;
       for (const auto& b : scene.world.bodies) seen.categories[b.name] = category_name(b.category);
-      auto observe_view = [&](const DepthCamera& camera, int look) {
-        return observe_wrist_view(scene.world, camera, observation, look);
-      };
-      const robot::PandaArm arm;
-      clouds = policy::gather_views(arm, robot::PandaArm::ready(), seen, observation.cameras, {"mug"},
-                                    wrist_camera.camera, observe_view, wrist_camera.looks)
+      clouds = look_with_wrist_camera(scene.world, robot::PandaArm(), robot::PandaArm::ready(), seen, observation, {"mug"},
+                                      wrist_camera.camera, wrist_camera.looks)
                    .observation.clouds;
     }
     std::map<std::string, std::string> categories = demo.categories;
@@ -189,11 +185,8 @@ TrialResult<robot::PandaArm::Configuration> plan_trial(const Task& task, const F
     policy::LookSettings looks = settings.wrist_camera.looks;
     looks.seed = settings.policy.seed;
     looks.min_object_points = settings.min_object_points;
-    auto observe_view = [&](const DepthCamera& camera, int look) {
-      return observe_wrist_view(task.scene.world, camera, settings.observation, look);
-    };
-    auto gathered = policy::gather_views(arm, q_start, obs, settings.observation.cameras, objects,
-                                         settings.wrist_camera.camera, observe_view, looks);
+    auto gathered = look_with_wrist_camera(task.scene.world, arm, q_start, obs, settings.observation, objects,
+                                           settings.wrist_camera.camera, looks);
     obs = std::move(gathered.observation);
     q_start = gathered.q_end;
     look_segments = std::move(gathered.segments);

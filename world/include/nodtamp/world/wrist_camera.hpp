@@ -10,8 +10,10 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "nodtamp/policy/looks.hpp"
+#include "nodtamp/robot/panda.hpp"
 #include "nodtamp/world/camera.hpp"
 
 namespace nodtamp::world {
@@ -47,6 +49,16 @@ inline std::map<std::string, Eigen::Matrix3Xd> observe_wrist_view(const World& w
   for (auto& c : observe(world, s))
     if (c.world_points.cols() > 0) out.emplace(c.name, std::move(c.world_points));
   return out;
+}
+
+/// policy::gather_views in `world`, the wrist camera's views rendered by observe_wrist_view with `fixed`'s noise,
+/// point budget and seed.
+inline policy::LookResult<robot::PandaArm::Configuration> look_with_wrist_camera(
+    const World& world, const robot::PandaArm& arm, const robot::PandaArm::Configuration& q,
+    const policy::Observation& observation, const ObservationSettings& fixed, const std::vector<std::string>& objects,
+    const policy::WristCamera& camera, const policy::LookSettings& looks) {
+  auto observe_view = [&](const DepthCamera& view, int look) { return observe_wrist_view(world, view, fixed, look); };
+  return policy::gather_views(arm, q, observation, fixed.cameras, objects, camera, observe_view, looks);
 }
 
 }  // namespace nodtamp::world

@@ -110,7 +110,7 @@ inline std::string format_table(const RecordFileHeader& header, const std::vecto
   const Json& field = detail_table::setting(s, "field");
   const Json& executor = detail_table::setting(s, "executor");
   const auto cells = cells_of(records, examples);
-  const auto cell = [&](const std::string& t, const std::string& m) {
+  const auto cell = [&](const std::string& t, const std::string& m) -> const Cell& {
     static const Cell empty;
     const auto it = cells.find(t);
     if (it == cells.end()) return empty;
@@ -123,58 +123,47 @@ inline std::string format_table(const RecordFileHeader& header, const std::vecto
       ts.trials, field.is_string() ? field.get<std::string>().c_str() : "?",
       executor.is_string() ? executor.get<std::string>().c_str() : "?", static_cast<int>(number("views")),
       1e3 * number("noise"), number("mug_set"), number("mug_spread"));
-  out += detail_table::header_row(ts.methods);
-  for (const auto& t : ts.tasks) {
-    out += "| " + t + " |";
-    for (const auto& m : ts.methods) {
-      const Cell c = cell(t, m);
-      const auto [lo, hi] = wilson_interval(c.successes, c.trials);
-      const auto paper_task = paper_table1().find(t);
-      const int paper = paper_task == paper_table1().end() || !paper_task->second.count(m) ? -1 : paper_task->second.at(m);
-      out += format(" %.0f [%.0f-%.0f] (%d) |", 100.0 * c.rate(), 100 * lo, 100 * hi, paper);
+  // One table: a row per task, a column per method, each entry entry(cell) (a string ending in " |").
+  const auto add_table = [&](const std::string& title, const auto& entry) {
+    out += title + detail_table::header_row(ts.methods);
+    for (const auto& t : ts.tasks) {
+      out += "| " + t + " |";
+      for (const auto& m : ts.methods) out += entry(cell(t, m), t, m);
+      out += "\n";
     }
-    out += "\n";
-  }
-  out += "\nMedian planning time per trial (ms):\n\n" + detail_table::header_row(ts.methods);
-  for (const auto& t : ts.tasks) {
-    out += "| " + t + " |";
-    for (const auto& m : ts.methods) out += format(" %.0f |", median_of(cell(t, m).plan_ms));
-    out += "\n";
-  }
+  };
+  add_table("", [&](const Cell& c, const std::string& t, const std::string& m) {
+    const auto [lo, hi] = wilson_interval(c.successes, c.trials);
+    const auto paper_task = paper_table1().find(t);
+    const int paper = paper_task == paper_table1().end() || !paper_task->second.count(m) ? -1 : paper_task->second.at(m);
+    return format(" %.0f [%.0f-%.0f] (%d) |", 100.0 * c.rate(), 100 * lo, 100 * hi, paper);
+  });
+  add_table("\nMedian planning time per trial (ms):\n\n", [&](const Cell& c, const std::string&, const std::string&) {
+    return format(" %.0f |", median_of(c.plan_ms));
+  });
   bool looked = false;
   for (const TrialRecord& r : records) looked = looked || r.looks > 0;
-  if (looked) {  // the wrist camera: how often it looked and what that added
-    out += "\nWrist-camera looks: looks per trial / median added ms (views, motions, observations) / median motion rad "
-           "to the views:\n\n" + detail_table::header_row(ts.methods);
-    for (const auto& t : ts.tasks) {
-      out += "| " + t + " |";
-      for (const auto& m : ts.methods) {
-        const Cell c = cell(t, m);
-        out += format(" %.2f / %.0f / %.1f |", c.trials ? static_cast<double>(c.looks) / c.trials : 0.0,
-                      median_of(c.look_ms), median_of(c.look_motion_rad));
-      }
-      out += "\n";
-    }
-  }
+  if (looked)  // the wrist camera: how often it looked and what that added
+    add_table("\nWrist-camera looks: looks per trial / median added ms (views, motions, observations) / median motion "
+              "rad to the views:\n\n",
+              [&](const Cell& c, const std::string&, const std::string&) {
+                return format(" %.2f / %.0f / %.1f |", c.trials ? static_cast<double>(c.looks) / c.trials : 0.0,
+                              median_of(c.look_ms), median_of(c.look_motion_rad));
+              });
   bool simulated = false;
   for (const TrialRecord& r : records) simulated = simulated || r.timing.simulated_s > 0.0;
-  if (simulated) {  // the physics executor: where the execution's time went
-    out += "\nExecution in physics per trial: median wall ms / median simulated s / real-time factor (simulated over "
-           "wall time, all trials):\n\n" + detail_table::header_row(ts.methods);
-    for (const auto& t : ts.tasks) {
-      out += "| " + t + " |";
-      for (const auto& m : ts.methods) {
-        const Cell c = cell(t, m);
-        double wall = 0.0, sim = 0.0;
-        for (std::size_t i = 0; i < c.execute_ms.size(); ++i) {
-          wall += 1e-3 * c.execute_ms[i];
-          sim += c.simulated_s[i];
-        }
-        out += format(" %.0f / %.1f / %.1f |", median_of(c.execute_ms), median_of(c.simulated_s), wall > 0.0 ? sim / wall : 0.0);
-      }
-      out += "\n";
-    }
-  }
+  if (simulated)  // the physics executor: where the execution's time went
+    add_table("\nExecution in physics per trial: median wall ms / median simulated s / real-time factor (simulated over "
+              "wall time, all trials):\n\n",
+              [&](const Cell& c, const std::string&, const std::string&) {
+                double wall = 0.0, sim = 0.0;
+                for (std::size_t i = 0; i < c.execute_ms.size(); ++i) {
+                  wall += 1e-3 * c.execute_ms[i];
+                  sim += c.simulated_s[i];
+                }
+                return format(" %.0f / %.1f / %.1f |", median_of(c.execute_ms), median_of(c.simulated_s),
+                              wall > 0.0 ? sim / wall : 0.0);
+              });
   out += "\nFailure reasons (count by kind; first examples):\n";
   for (const auto& t : ts.tasks)
     for (const auto& m : ts.methods) {
