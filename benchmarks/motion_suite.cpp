@@ -10,9 +10,10 @@
 // sphere-step bound), boxes (the obstacles as exact boxes), holding (a cylinder of points held between the fingers,
 // bench::hold_object, as every transit with an object has; problems whose start or goal it makes invalid are
 // skipped, and the solved column counts the planned ones), lean and smooth (simplification settings traded for time
-// or for length; docs/motion.md).
+// or for length; docs/motion.md); uncertified, holding-uncertified, boxes-uncertified: every state of a motion
+// checked (SceneSettings::certify_motions off), for the side-by-side figure of certified motion checks.
 //
-// Usage: motion_suite [seeds=10] [problems_per_family=10] [configurations=default,search,joint,boxes,holding,lean,smooth]
+// Usage: motion_suite [seeds=10] [problems_per_family=10] [configurations=all of them: default,search,joint,boxes,...]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -53,6 +54,7 @@ struct Configuration {
   bool holding = false;    ///< a held object between the fingers
   bool lean = false;       ///< partial shortcuts only where they gain 2%, 20 fruitless tries (see main)
   bool smooth = false;     ///< one round of corner cutting after the shortcuts
+  bool certify = collision::SceneSettings{}.certify_motions;  ///< skip states a checked state's clearance proves
 };
 
 struct Totals {
@@ -71,7 +73,10 @@ int main(int argc, char** argv) {
                                           {.name = "boxes", .clouds = false},
                                           {.name = "holding", .holding = true},
                                           {.name = "lean", .lean = true},
-                                          {.name = "smooth", .smooth = true}};
+                                          {.name = "smooth", .smooth = true},
+                                          {.name = "uncertified", .certify = false},
+                                          {.name = "holding-uncertified", .holding = true, .certify = false},
+                                          {.name = "boxes-uncertified", .clouds = false, .certify = false}};
   std::vector<Configuration> configurations;
   if (argc > 3) {
     std::stringstream list(argv[3]);
@@ -101,6 +106,7 @@ int main(int argc, char** argv) {
       for (const auto& problem : problems) {
         collision::SceneSettings settings;
         settings.max_sphere_step = config.max_sphere_step;
+        settings.certify_motions = config.certify;
         const double t0 = thread_seconds();
         auto scene = bench::suite_scene(problem, config.clouds, settings);
         const double build_ms = (thread_seconds() - t0) * 1e3;

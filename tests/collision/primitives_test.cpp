@@ -110,4 +110,35 @@ TEST(BoxQuery, SphereQueriesAgreeWithFclDistanceOnBothSidesOfIt) {
   EXPECT_GT(decided_by_the_ball, 500);
 }
 
+TEST(BoxQuery, DistanceIsFclsDistanceAndDecidesTheSphereQuery) {
+  // distance(c) = |c - closest point of the box| (0 inside), so intersects_sphere(c, r) <=> distance(c) <= r.
+  Rng rng(23);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  int inside = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const collision::Box box = random_box(rng, 0.1);
+    const collision::BoxQuery query(box);
+    // Odd k: anywhere; even k: in the box's own frame within 1.2 half extents (inside, or just outside a face).
+    const Eigen::Vector3d c =
+        k % 2 ? Eigen::Vector3d(u(rng), u(rng), u(rng))
+              : Eigen::Vector3d(box.world_T_box * (3.0 * Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(box.half_extents)));
+    const fcl::CollisionObjectd ob(std::make_shared<fcl::Boxd>(2.0 * box.half_extents), box.world_T_box.linear(),
+                                   box.world_T_box.translation());
+    const fcl::CollisionObjectd os(std::make_shared<fcl::Sphered>(1e-9), Eigen::Matrix3d::Identity(), c);
+    fcl::DistanceRequestd request;
+    fcl::DistanceResultd result;
+    const double fcl_distance = std::max(fcl::distance(&ob, &os, request, result) + 1e-9, 0.0);
+    const double d = query.distance(c);
+    if (fcl_distance > 1e-6) {
+      EXPECT_NEAR(d, fcl_distance, 1e-6) << k;
+      EXPECT_TRUE(query.intersects_sphere(c, d + 1e-9)) << k;
+      EXPECT_FALSE(query.intersects_sphere(c, d - 1e-9)) << k;
+    } else {
+      EXPECT_EQ(d, 0.0) << k;
+      ++inside;
+    }
+  }
+  EXPECT_GT(inside, 300);
+}
+
 }  // namespace

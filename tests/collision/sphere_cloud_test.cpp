@@ -78,6 +78,34 @@ TEST(SphereCloud, MatchesBruteForceOnRandomQueries) {
   EXPECT_LT(hits, queries * 9 / 10);
 }
 
+TEST(SphereCloud, DistanceLowerBoundIsABoundAndTightInTheGrid) {
+  // distance_lower_bound(c) <= min_p |p - c| everywhere (the certified motion checks rest on it), within 2 h sqrt(3)
+  // of it inside the distance grid, and the box distance outside it; an empty cloud is infinitely far.
+  std::mt19937_64 rng(19);
+  std::uniform_real_distribution<double> u(-0.8, 0.8);
+  const Eigen::Matrix3Xd points = surface_cloud(3000, rng);
+  const SphereCloud cloud(points, 0.005);
+  const double band = 2.0 * std::sqrt(3.0) * cloud.cell_size() + 1e-6;
+  int near = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const Eigen::Vector3d c(u(rng), u(rng), 0.5 * u(rng) + 0.1);
+    double exact = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < points.cols(); ++i) exact = std::min(exact, (points.col(i) - c).norm());
+    const double bound = cloud.distance_lower_bound(c);
+    EXPECT_LE(bound, exact + 1e-12) << k;
+    const double box_gap = (cloud.lower_bound() - c).cwiseMax(c - cloud.upper_bound()).cwiseMax(0.0).norm();
+    EXPECT_GE(bound, box_gap - 1e-12) << k;
+    if (exact < 0.05) {
+      EXPECT_GE(bound, exact - band) << k;  // near the points the query is inside the grid (0.1 m margin)
+      ++near;
+    }
+    // Asked only whether it is at least `sufficient` away, it may stop at the box distance.
+    EXPECT_LE(cloud.distance_lower_bound(c, 0.01), exact + 1e-12) << k;
+  }
+  EXPECT_GT(near, 200);
+  EXPECT_EQ(SphereCloud().distance_lower_bound(Eigen::Vector3d::Zero()), std::numeric_limits<double>::infinity());
+}
+
 TEST(SphereCloud, SmallCellCapStillExact) {
   // A tiny max_cells forces a coarse grid: the band is wide and most queries go to the exact scan.
   std::mt19937_64 rng(3);

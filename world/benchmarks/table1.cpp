@@ -4,7 +4,7 @@
 //   table1 [--trials N] [--tasks MugPicking,MugInsertion,TableClear,TableClearHard] [--methods Ours,NDF+,...]
 //          [--seed S] [--field analytic|neural] [--model PATH] [--executor kinematic|mujoco] [--views K] [--noise METRES]
 //          [--mug-set S] [--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M]
-//          [--skill-collisions on|off] [--grasp-closure on|off] [--wrist-camera on|off] [--finger-spheres panda-md|finger-box] [--demos DIR]
+//          [--skill-collisions on|off] [--grasp-closure on|off] [--wrist-camera on|off] [--certified-motions on|off] [--finger-spheres panda-md|finger-box] [--demos DIR]
 //          [--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]]
 //          [--csv PATH] [--examples N] [--quiet] [--min-success-rate R]
 // From records (the table of a finished run, or of the merged shards of one):
@@ -66,6 +66,8 @@ struct Options {
   bool skill_collisions = policy::PolicySettings{}.simulation.check_skill_collisions;  ///< SkillSimulationSettings::check_skill_collisions
   bool grasp_closure = policy::PolicySettings{}.grasp_closure.enabled;  ///< PolicySettings::grasp_closure.enabled
   bool wrist_camera = false;  ///< world::TrialSettings::wrist_camera.enabled: look before planning
+  /// collision::SceneSettings::certify_motions of the planning scene (off: every state of a motion checked)
+  bool certified_motions = policy::PolicySettings{}.observed.scene.certify_motions;
   /// world::TrialSettings::planning_fingers: the planner's finger spheres
   robot::PandaArm::FingerSpheres planning_fingers = world::TrialSettings{}.planning_fingers;
   bool deterministic = false;  ///< evaluation::use_iteration_limits_only: outcomes from the seed alone
@@ -86,7 +88,7 @@ struct Options {
   std::fprintf(stderr, "table1: %s\nusage: table1 [--trials N] [--tasks A,B] [--methods A,B] [--seed S] "
                "[--field analytic|neural] [--model PATH] [--executor kinematic|mujoco] [--views K] [--noise M] [--mug-set S] "
                "[--mug-spread F] [--grasp-retries N] [--smoothing M] [--overlap-sigmas K] [--cloud-radius M] "
-               "[--skill-collisions on|off] [--grasp-closure on|off] [--wrist-camera on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] "
+               "[--skill-collisions on|off] [--grasp-closure on|off] [--wrist-camera on|off] [--certified-motions on|off] [--finger-spheres panda-md|finger-box] [--demos DIR] "
                "[--deterministic] [--jobs J] [--shard K/N] [--records FILE [--skip-complete]] [--csv PATH] [--examples N] "
                "[--quiet] [--min-success-rate R]\n"
                "       table1 --from-records FILE... [--records MERGED] [--expect-records FILE] [--csv PATH] "
@@ -128,6 +130,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--skill-collisions") o.skill_collisions = on_off(a, value());
       else if (a == "--grasp-closure") o.grasp_closure = on_off(a, value());
       else if (a == "--wrist-camera") o.wrist_camera = on_off(a, value());
+      else if (a == "--certified-motions") o.certified_motions = on_off(a, value());
       else if (a == "--finger-spheres") {
         const std::string v = value();
         if (v != "panda-md" && v != "finger-box") usage("--finger-spheres must be panda-md or finger-box");
@@ -226,6 +229,7 @@ eval::RecordFileHeader header_of(const Options& o) {
                           {"skill_collisions", o.skill_collisions},
                           {"grasp_closure", o.grasp_closure},
                           {"wrist_camera", o.wrist_camera},
+                          {"certified_motions", o.certified_motions},
                           {"finger_spheres", o.planning_fingers == robot::PandaArm::FingerSpheres::kPandaMd ? "panda-md" : "finger-box"},
                           {"limits", o.deterministic ? "iterations" : "time"}};
   h.trial_set = {o.tasks, o.methods, o.trials, o.seed};
@@ -304,6 +308,7 @@ int run(const Options& o, const Field& field) {
     settings.policy.observed.cloud_radius = o.cloud_radius;
     settings.policy.simulation.noise_overlap_sigmas = o.overlap_sigmas;
     settings.policy.simulation.check_skill_collisions = o.skill_collisions;
+    settings.policy.observed.scene.certify_motions = o.certified_motions;
     settings.planning_fingers = o.planning_fingers;
     if (o.deterministic) eval::use_iteration_limits_only(settings);
 #if NODTAMP_WITH_MUJOCO

@@ -63,6 +63,12 @@ struct BoxQuery {
     const Eigen::Vector3d excess = (box_c.cwiseAbs() - half_extents).cwiseMax(0.0);
     return excess.squaredNorm() <= r * r;
   }
+
+  /// |c - closest point of the box| (0 inside): intersects_sphere(c, r) <=> distance(c) <= r.
+  double distance(const Eigen::Vector3d& world_c) const {
+    const Eigen::Vector3d box_c = box_R_world * (world_c - world_p_box);
+    return (box_c.cwiseAbs() - half_extents).cwiseMax(0.0).norm();
+  }
 };
 
 /// Whether two solid boxes share a point: for every candidate axis L, |L . (c_b - c_a)| <= r_a(L) + r_b(L), with r the

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -36,6 +37,9 @@
 
 namespace nodtamp::collision {
 
+
+
+
 struct SceneSettings {
   SphereCloudSettings cloud;         ///< distance-grid settings of every obstacle cloud
   double attached_voxel_size = 0.01;  ///< held clouds are covered by one sphere per voxel of this edge (m)
@@ -50,6 +54,11 @@ struct SceneSettings {
   /// every obstacle they may not touch; paths planned over the scene keep it too. Self-collision, allowed contacts
   /// and the overlaps of set_link_overlap / set_held_overlap are measured from the grown radius. 0: exact geometry.
   double clearance = 0.003;
+  /// Motion checks skip the states a checked state's clearance proves valid (conservative advancement): when
+  /// everything a robot sphere or held cover sphere may not touch is at least m away at a checked state, no state
+  /// within m of it by the lever-arm bound can collide. The verdict equals checking every state of the
+  /// discretization; false checks them all.
+  bool certify_motions = true;
 };
 
 /// Throws InvalidArgument naming the first SceneSettings field that is out of range.
@@ -331,8 +340,9 @@ class Scene {
     require_size(a, "motion_valid start");
     require_size(b, "motion_valid end");
     if (!(resolution > 0.0)) detail::fail("motion_valid resolution must be positive");
-    return motion_valid_by_bisection(a, b, sphere_step_resolution(a, b, resolution),
-                                     [this](const Configuration& q) { return valid(q); }, states);
+    const double step = sphere_step_resolution(a, b, resolution);
+    if (settings_.certify_motions) return certified_motion_valid(a, b, step, states);
+    return motion_valid_by_bisection(a, b, step, [this](const Configuration& q) { return valid(q); }, states);
   }
 
   /// The joint-space step used for the motion a -> b: the given resolution, made finer where needed so that
@@ -355,6 +365,7 @@ class Scene {
     if (!(sweep > 0.0) || !(length > 0.0)) return resolution;
     return std::min(resolution, length * settings_.max_sphere_step / sweep);
   }
+
 
  public:
   /// The first contact found at q (the reason q is invalid), or nothing when q is valid.
@@ -409,6 +420,10 @@ class Scene {
     // allow_held_contact lets it touch.
     std::vector<char> link_allowed;
     std::vector<double> sphere_overlap, box_overlap, cloud_overlap;
+    /// How much faster than the robot's spheres its cover spheres (and bound centre) can move, metres per radian
+    /// of any joint: the farthest of them from the nearest sphere centre of its link (+inf for a link without
+    /// spheres: its motion checks are then not certified).
+    double lever_extension = 0.0;
   };
   struct Workspace {
     std::vector<se3::Pose> link_poses;
@@ -417,6 +432,8 @@ class Scene {
     std::vector<char> centers_ready;              ///< per link: centres computed for this configuration
     std::vector<Eigen::Vector3d> bound_centers;   ///< link bound centres, world frame
     std::vector<Eigen::Vector3d> attached_centers;  ///< cover sphere centres of the held object checked, world frame
+    std::vector<char> certified;                  ///< certified_motion_valid: per state, known valid
+    std::vector<double> link_step, pair_step, held_step, held_link_step;  ///< edge_steps of the motion certified
   };
   /// A held object, validated (throws InvalidArgument naming what is wrong) and covered, not yet in the scene.
   Attachment make_attachment(const std::string& name, const Eigen::Matrix3Xd& object_points, double radius, int link,
@@ -498,9 +515,11 @@ class Scene {
 
   /// lever_i = 1.5 * max over 256 seeded random configurations of max_s |d c_s / d q_i| (finite differences),
   /// the most any sphere centre moves per radian of joint i. Robot-agnostic; the factor covers unsampled poses.
+  /// The same per link (link_lever_, its own spheres): 0 exactly where joint i does not move the link.
   void estimate_lever_arms() {
     const int dof = robot_.dof();
     lever_ = Configuration::Zero(dof);
+    link_lever_.assign(static_cast<std::size_t>(num_links_) * dof, 0.0);
     Rng rng(0x5eed);
     std::vector<se3::Pose> poses(num_links_), moved(num_links_);
     constexpr double kStep = 1e-4;
@@ -511,14 +530,16 @@ class Scene {
         Configuration qj = q;
         qj[j] += (qj[j] + kStep <= robot_.upper_limits()[j]) ? kStep : -kStep;
         robot_.link_poses(qj, moved);
-        double speed = 0.0;
-        for (int l : links_with_spheres_)
+        for (int l : links_with_spheres_) {
+          double& speed = link_lever_[static_cast<std::size_t>(l) * dof + j];
           for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i)
             speed = std::max(speed, (moved[l] * local_center_[i] - poses[l] * local_center_[i]).norm() / kStep);
-        lever_[j] = std::max(lever_[j], speed);
+          lever_[j] = std::max(lever_[j], speed);
+        }
       }
     }
     lever_ *= 1.5;
+    for (double& v : link_lever_) v *= 1.5;
   }
 
   /// Conservative cover of a held cloud: one sphere per occupied voxel, centred at the mean of its points, with a
@@ -657,6 +678,286 @@ class Scene {
     return true;
   }
 
+  /// motion_valid_by_bisection's states in its order, skipping those within a checked state's certified radius
+  /// (certified_radius): the same verdict from fewer checks where the motion passes through open space.
+  bool certified_motion_valid(const Configuration& a, const Configuration& b, double resolution,
+                              std::uint64_t& states) const {
+    const auto plain = [this](const Configuration& q) { return valid(q); };
+    const Configuration delta = b - a;
+    const double steps = std::ceil(delta.norm() / resolution);
+    // A long discretization (or a NaN one) keeps no per-state record, and a start outside the joint limits
+    // would put certified states outside them too (the limits are convex: from a start inside, no state leaves
+    // them that b does not): the plain check decides.
+    constexpr double kMaxCertifiedSteps = 1 << 20;
+    const bool start_inside = (a.array() >= robot_.lower_limits().array()).all() &&
+                              (a.array() <= robot_.upper_limits().array()).all();
+    if (!(steps <= kMaxCertifiedSteps) || steps <= 1.0 || !start_inside)
+      return motion_valid_by_bisection(a, b, resolution, plain, states);
+    const auto n = static_cast<std::uint64_t>(steps);
+    auto& ws = workspace();
+    if (!edge_steps(delta / static_cast<double>(n), ws)) return motion_valid_by_bisection(a, b, resolution, plain, states);
+    ws.certified.assign(n + 1, 0);
+    // After a valid check of state k (the workspace holds its frames), marks the states its radius covers; a
+    // radius beyond `stride` steps would reach no state left unvisited. At strides 1 and 2 there is too little
+    // left to cover to pay for computing it (at stride 1, nothing; measured on the motion suite and the cage).
+    constexpr std::uint64_t kMinCertifiedStride = 2;
+    const auto certify = [&](std::uint64_t k, std::uint64_t stride) {
+      const double radius = std::floor(certified_radius(ws, static_cast<double>(stride)) * (1.0 - 1e-9));
+      if (!(radius >= 1.0)) return;
+      const auto r = static_cast<std::uint64_t>(std::min(radius, static_cast<double>(n)));
+      const std::uint64_t first = k > r ? k - r : 0, last = std::min(n, k + r);
+      std::fill(ws.certified.begin() + static_cast<std::ptrdiff_t>(first),
+                ws.certified.begin() + static_cast<std::ptrdiff_t>(last) + 1, char{1});
+    };
+    ++states;
+    if (check<false>(b, nullptr)) return false;
+    certify(n, n);
+    std::uint64_t stride = 1;
+    while (stride * 2 < n) stride *= 2;
+    Configuration q = a;
+    for (; stride >= 1; stride /= 2) {
+      for (std::uint64_t k = stride; k < n; k += 2 * stride) {
+        if (ws.certified[k]) continue;
+        q = a + (static_cast<double>(k) / static_cast<double>(n)) * delta;
+        ++states;
+        if (check<false>(q, nullptr)) return false;
+        if (stride > kMinCertifiedStride) certify(k, stride);
+      }
+    }
+    return true;
+  }
+
+  /// How much each robot link's spheres, each self pair's distances and each held object's cover spheres
+  /// (against obstacles, and against each link) can move over one step `step` of a motion, by the link lever arms
+  /// (Workspace::link_step, pair_step, held_step, held_link_step). A distance between points on two links changes
+  /// with joint i not at all when i moves both (it moves them rigidly), else at most as fast as i moves the one it
+  /// moves. False when a held object's link has no spheres (no bound: the motion is not certified).
+  bool edge_steps(const Configuration& step, Workspace& ws) const {
+    const int dof = robot_.dof();
+    const Configuration magnitude = step.cwiseAbs();
+    const auto lever = [&](int link, int joint) { return link_lever_[static_cast<std::size_t>(link) * dof + joint]; };
+    const auto relative_step = [&](int a, int b, double b_extension) {
+      double sum = 0.0;
+      for (int j = 0; j < dof; ++j) {
+        const double la = lever(a, j), lb = lever(b, j);
+        if (la > 0.0 && lb > 0.0) continue;
+        sum += magnitude[j] * (lb > 0.0 ? lb + b_extension : la);
+      }
+      return sum;
+    };
+    ws.link_step.assign(num_links_, 0.0);
+    for (int l : links_with_spheres_)
+      ws.link_step[l] = magnitude.dot(Eigen::Map<const Configuration>(&link_lever_[static_cast<std::size_t>(l) * dof], dof));
+    ws.pair_step.resize(self_pairs_.size());
+    for (std::size_t p = 0; p < self_pairs_.size(); ++p)
+      ws.pair_step[p] = relative_step(self_pairs_[p].first, self_pairs_[p].second, 0.0);
+    ws.held_step.resize(attached_.size());
+    ws.held_link_step.assign(attached_.size() * static_cast<std::size_t>(num_links_), 0.0);
+    for (std::size_t h = 0; h < attached_.size(); ++h) {
+      const Attachment& held = attached_[h];
+      if (!std::isfinite(held.lever_extension)) return false;
+      double moving = 0.0;  // the joints that move the held link
+      for (int j = 0; j < dof; ++j) moving += lever(held.link, j) > 0.0 ? magnitude[j] : 0.0;
+      ws.held_step[h] = ws.link_step[held.link] + held.lever_extension * moving;
+      for (int l : links_with_spheres_)
+        ws.held_link_step[h * static_cast<std::size_t>(num_links_) + l] = relative_step(l, held.link, held.lever_extension);
+    }
+    return true;
+  }
+
+  /// At the configuration whose valid check just filled the workspace: a number of steps m (each as edge_steps
+  /// measured it) such that no state fewer than m steps away along the motion can fail the check. Each margin
+  /// (a lower bound on a distance less the radii, link bounds first and spheres only where a bound is not
+  /// enough) is divided by how fast it can shrink per step. Stops at `enough` steps, and at 0 as soon as a margin
+  /// allows less than one step.
+  double certified_radius(Workspace& ws, double enough) const {
+    const double pad = settings_.clearance;
+    double best = enough;
+    NearObstacles near;
+    for (auto it = links_with_spheres_.rbegin(); it != links_with_spheres_.rend(); ++it) {
+      const int l = *it;
+      const double step = ws.link_step[l];
+      if (!(step > 0.0)) continue;  // the link does not move along this motion
+      if (!bound_near(ws.bound_centers[l], bound_radius_[l] + pad, l, nullptr, best * step, near)) continue;
+      ensure_link_centers(ws, l);
+      for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
+        best = std::min(best, near_margin(ws.centers[i], radius_[i] + pad, l, nullptr, best * step, near) / step);
+        if (best < 1.0) return 0.0;
+      }
+    }
+    if (settings_.self_collision) {
+      for (std::size_t p = 0; p < self_pairs_.size(); ++p) {
+        const double step = ws.pair_step[p];
+        if (!(step > 0.0)) continue;
+        const auto [la, lb] = self_pairs_[p];
+        const double apart = best * step + bound_radius_[la] + bound_radius_[lb];
+        if ((ws.bound_centers[la] - ws.bound_centers[lb]).squaredNorm() >= apart * apart) continue;
+        ensure_link_centers(ws, la);
+        ensure_link_centers(ws, lb);
+        for (int i = link_begin_[la]; i < link_begin_[la + 1]; ++i)
+          for (int j = link_begin_[lb]; j < link_begin_[lb + 1]; ++j) {
+            const double apart_ij = best * step + radius_[i] + radius_[j];  // closer than this lowers best
+            const double d2 = (ws.centers[i] - ws.centers[j]).squaredNorm();
+            if (d2 < apart_ij * apart_ij) best = (std::sqrt(d2) - radius_[i] - radius_[j]) / step;
+          }
+        if (best < 1.0) return 0.0;
+      }
+    }
+    for (std::size_t h = 0; h < attached_.size(); ++h) {
+      best = std::min(best, held_radius(ws, h, best));
+      if (best < 1.0) return 0.0;
+    }
+    return best;
+  }
+
+  /// certified_radius's share of one held object (moving `held_step` per step): its cover spheres against
+  /// obstacles (bound first), its bound against the robot spheres it may not touch (link bounds first).
+  double held_radius(Workspace& ws, std::size_t h, double enough) const {
+    const Attachment& held = attached_[h];
+    const double held_step = ws.held_step[h];
+    const double pad = settings_.clearance;
+    const Eigen::Matrix3d& Rl = ws.frames[held.link].R;
+    const Eigen::Vector3d& tl = ws.frames[held.link].t;
+    const Eigen::Vector3d bound_c = Rl * held.bound_center + tl;
+    double best = enough;
+    NearObstacles near;
+    if (held_step > 0.0 &&
+        bound_near(bound_c, held.bound_radius + pad, held.link, &held, best * held_step, near))
+      for (std::size_t k = 0; k < held.cover_center.size(); ++k) {
+        best = std::min(best, near_margin(Rl * held.cover_center[k] + tl, held.cover_radius[k] + pad, held.link, &held,
+                                          best * held_step, near) / held_step);
+        if (best < 1.0) return 0.0;
+      }
+    for (int l : links_with_spheres_) {
+      const double step = ws.held_link_step[h * static_cast<std::size_t>(num_links_) + l];
+      if (held.link_allowed[l] || !(step > 0.0)) continue;
+      const double apart = best * step + held.bound_radius + bound_radius_[l];
+      if ((bound_c - ws.bound_centers[l]).squaredNorm() >= apart * apart) continue;
+      ensure_link_centers(ws, l);
+      for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
+        const double apart_i = best * step + held.bound_radius + radius_[i];
+        const double d2 = (bound_c - ws.centers[i]).squaredNorm();
+        if (d2 < apart_i * apart_i) best = (std::sqrt(d2) - held.bound_radius - radius_[i]) / step;
+      }
+    }
+    return best;
+  }
+
+  /// The obstacles a bound came within `enough` of (certified_radius refines only against these), each with the
+  /// overlap allowed against it.
+  struct NearObstacles {
+    enum class Kind : char { kSphere, kBox, kCloud };
+    struct Entry {
+      Kind kind;
+      int index;
+      double overlap;
+    };
+    static constexpr int kCapacity = 32;
+    Entry entries[kCapacity];
+    int count = 0;
+    bool overflow = false;  ///< more than kCapacity: refine against every obstacle
+  };
+
+  /// The overlap the robot link (held == nullptr) or the held object may have with obstacle `index` of a kind,
+  /// or < 0 where contact is allowed.
+  double allowance(typename NearObstacles::Kind kind, std::size_t index, int link, const Attachment* held) const {
+    using Kind = typename NearObstacles::Kind;
+    if (held)
+      return kind == Kind::kSphere ? held->sphere_overlap[index]
+             : kind == Kind::kBox  ? held->box_overlap[index]
+                                   : held->cloud_overlap[index];
+    if (kind == Kind::kSphere) return spheres_allowed_ && spheres_[index].allowed[link] ? -1.0 : 0.0;
+    if (kind == Kind::kBox) return boxes_[index].allowed[link] ? -1.0 : 0.0;
+    return clouds_[index].allowed[link] ? -1.0 : clouds_[index].overlap[static_cast<std::size_t>(link)];
+  }
+
+  /// A lower bound on the distance from c to obstacle `index`, less r (less the overlap): the sphere (c, r)
+  /// misses it while it moves less than this (as the check tests it: sphere_hits_obstacles,
+  /// attached_hits_obstacles). Margins of at least `enough` are not refined (no grid read).
+  double margin_to(typename NearObstacles::Kind kind, std::size_t index, const Eigen::Vector3d& c, double r,
+                   double overlap, double enough) const {
+    using Kind = typename NearObstacles::Kind;
+    const double inf = std::numeric_limits<double>::infinity();
+    const double shrunk = r - overlap;
+    if (kind == Kind::kSphere) {
+      const double reach = shrunk + spheres_[index].sphere.radius;
+      return reach > 0.0 ? (c - spheres_[index].sphere.center).norm() - reach : inf;
+    }
+    if (kind == Kind::kBox) return boxes_[index].query.distance(c) - std::max(shrunk, 0.0);
+    const double reach = shrunk + clouds_[index].cloud->radius();
+    return reach > 0.0 ? clouds_[index].cloud->distance_lower_bound(c, reach + enough) - reach : inf;
+  }
+
+  /// margin_to(...) < enough, decided without a square root where it can be (most obstacles are far from most
+  /// bounds).
+  bool within(typename NearObstacles::Kind kind, std::size_t index, const Eigen::Vector3d& c, double r, double overlap,
+              double enough) const {
+    using Kind = typename NearObstacles::Kind;
+    const double shrunk = r - overlap;
+    if (kind == Kind::kSphere) {
+      const double reach = shrunk + spheres_[index].sphere.radius;
+      const double limit = reach + enough;
+      return reach > 0.0 && (c - spheres_[index].sphere.center).squaredNorm() < limit * limit;
+    }
+    if (kind == Kind::kBox) return boxes_[index].query.intersects_sphere(c, std::max(shrunk, 0.0) + enough);
+    const double reach = shrunk + clouds_[index].cloud->radius();
+    return reach > 0.0 && clouds_[index].cloud->distance_lower_bound(c, reach + enough) < reach + enough;
+  }
+
+  /// Writes to `near` every obstacle the link (or held object) may not touch that is within `enough` of the
+  /// sphere (c, r) by margin_to; true when there is one.
+  bool bound_near(const Eigen::Vector3d& c, double r, int link, const Attachment* held, double enough,
+                  NearObstacles& near) const {
+    using Kind = typename NearObstacles::Kind;
+    near.count = 0;
+    near.overflow = false;
+    const auto visit = [&](Kind kind, std::size_t count) {
+      for (std::size_t k = 0; k < count; ++k) {
+        const double overlap = allowance(kind, k, link, held);
+        if (overlap < 0.0 || !within(kind, k, c, r, overlap, enough)) continue;
+        if (near.count == NearObstacles::kCapacity) near.overflow = true;
+        else near.entries[near.count++] = {kind, static_cast<int>(k), overlap};
+      }
+    };
+    visit(Kind::kSphere, spheres_.size());
+    visit(Kind::kBox, boxes_.size());
+    visit(Kind::kCloud, clouds_.size());
+    return near.count > 0 || near.overflow;
+  }
+
+  /// min of margin_to over the obstacles in `near` (every obstacle when it overflowed), for a sphere (c, r)
+  /// inside the bound that filled it.
+  double near_margin(const Eigen::Vector3d& c, double r, int link, const Attachment* held, double enough,
+                     const NearObstacles& near) const {
+    double best = std::numeric_limits<double>::infinity();
+    if (near.overflow) {
+      using Kind = typename NearObstacles::Kind;
+      const auto visit = [&](Kind kind, std::size_t count) {
+        for (std::size_t k = 0; k < count; ++k)
+          if (const double overlap = allowance(kind, k, link, held); overlap >= 0.0)
+            best = std::min(best, margin_to(kind, k, c, r, overlap, enough));
+      };
+      visit(Kind::kSphere, spheres_.size());
+      visit(Kind::kBox, boxes_.size());
+      visit(Kind::kCloud, clouds_.size());
+      return best;
+    }
+    for (int e = 0; e < near.count; ++e) {
+      const auto& entry = near.entries[e];
+      best = std::min(best, margin_to(entry.kind, static_cast<std::size_t>(entry.index), c, r, entry.overlap, enough));
+    }
+    return best;
+  }
+
+  /// Sphere centres are computed per link on first use: most links of a valid configuration never need them.
+  void ensure_link_centers(Workspace& ws, int l) const {
+    if (ws.centers_ready[l]) return;
+    ws.centers_ready[l] = 1;
+    const Eigen::Matrix3d& Rl = ws.frames[l].R;
+    const Eigen::Vector3d& tl = ws.frames[l].t;
+    for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) ws.centers[i] = Rl * local_center_[i] + tl;
+  }
+
   /// The whole check; returns true on the first contact found (written to *out when kReport).
   template <bool kReport>
   bool check(const Configuration& q, Contact* out) const {
@@ -673,14 +974,7 @@ class Scene {
     LinkKinematics<R>::compute(robot_, q, ws.link_poses, ws.frames);
     ws.centers_ready.assign(num_links_, 0);
     for (int l : links_with_spheres_) ws.bound_centers[l] = ws.frames[l].R * bound_local_center_[l] + ws.frames[l].t;
-    // Sphere centres are computed per link on first use: most links of a valid configuration never need them.
-    auto ensure_centers = [&](int l) {
-      if (ws.centers_ready[l]) return;
-      ws.centers_ready[l] = 1;
-      const Eigen::Matrix3d& Rl = ws.frames[l].R;
-      const Eigen::Vector3d& tl = ws.frames[l].t;
-      for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) ws.centers[i] = Rl * local_center_[i] + tl;
-    };
+    auto ensure_centers = [&](int l) { ensure_link_centers(ws, l); };
     const bool any_obstacle = !spheres_.empty() || !boxes_.empty() || !clouds_.empty();
     const double pad = settings_.clearance;  // grows every sphere tested against obstacles
 
@@ -848,7 +1142,24 @@ class Scene {
       fill(spheres_, a.sphere_overlap);
       fill(boxes_, a.box_overlap);
       fill(clouds_, a.cloud_overlap);
+      a.lever_extension = held_lever_extension(a);
     }
+  }
+
+  /// Attachment::lever_extension. A point p fixed to a link moves per radian of joint j at most as fast as any
+  /// sphere centre s of that link plus |p - s| (|w_j x (p - s)| <= |p - s| for a unit axis w_j), so the link's
+  /// lever arm for j plus min_s |p - s| bounds it.
+  double held_lever_extension(const Attachment& a) const {
+    const int b = link_begin_[a.link], e = link_begin_[a.link + 1];
+    if (b == e) return std::numeric_limits<double>::infinity();
+    auto extension = [&](const Eigen::Vector3d& p) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (int i = b; i < e; ++i) nearest = std::min(nearest, (p - local_center_[i]).norm());
+      return nearest;
+    };
+    double most = extension(a.bound_center);
+    for (const auto& c : a.cover_center) most = std::max(most, extension(c));
+    return most;
   }
 
   /// The bound sphere (c, r) of a held object misses every obstacle it may not touch (overlaps ignored: the bound
@@ -945,6 +1256,7 @@ class Scene {
   std::vector<int> links_with_spheres_;
   std::vector<std::pair<int, int>> self_pairs_;
   Configuration lever_;
+  std::vector<double> link_lever_;  ///< num_links x dof, row-major (estimate_lever_arms)
   std::vector<CloudEntry> clouds_;
   std::vector<BoxEntry> boxes_;
   std::vector<SphereEntry> spheres_;

@@ -89,6 +89,26 @@ class SphereCloud {
     return grid_verdict(c, query_radius + radius_) == kFree;
   }
 
+  /// A lower bound on min_p |p - c|, the distance from c to the nearest point centre, from one grid read:
+  /// max(distance to the points' bounding box, D(k) - h sqrt(3) where c is in the grid). +inf for an empty cloud.
+  /// So collides(c, R) is false whenever distance_lower_bound(c) > R + r. A box distance of at least
+  /// `sufficient` is returned without reading the grid.
+  double distance_lower_bound(const Eigen::Vector3d& c,
+                              double sufficient = std::numeric_limits<double>::infinity()) const {
+    if (empty()) return std::numeric_limits<double>::infinity();
+    const double gap = (lo_ - c).cwiseMax(c - hi_).cwiseMax(0.0).norm();
+    if (gap >= sufficient) return gap;
+    const double fx = (c.x() - grid_origin_.x()) * inv_h_;
+    const double fy = (c.y() - grid_origin_.y()) * inv_h_;
+    const double fz = (c.z() - grid_origin_.z()) * inv_h_;
+    if (fx >= 0.0 && fy >= 0.0 && fz >= 0.0 && fx < nx_ && fy < ny_ && fz < nz_) {
+      const auto ix = static_cast<std::size_t>(fx), iy = static_cast<std::size_t>(fy), iz = static_cast<std::size_t>(fz);
+      const double d = distance_[ix + static_cast<std::size_t>(nx_) * (iy + static_cast<std::size_t>(ny_) * iz)];
+      return std::max(gap, d - band_);
+    }
+    return gap;
+  }
+
   /// The reference answer: a scan of every point.
   bool collides_brute_force(const Eigen::Vector3d& c, double query_radius) const {
     const double reach = query_radius + radius_;
