@@ -57,7 +57,8 @@ struct SceneSettings {
   /// Motion checks skip the states a checked state's clearance proves valid (conservative advancement): when
   /// everything a robot sphere or held cover sphere may not touch is at least m away at a checked state, no state
   /// within m of it by the lever-arm bound can collide. The verdict equals checking every state of the
-  /// discretization; false checks them all.
+  /// discretization; false checks them all. Assumes that each joint moves the links it moves rigidly together (serial
+  /// chains and trees); turn it off for a robot with coupled or mimic joints.
   bool certify_motions = true;
 };
 
@@ -515,31 +516,50 @@ class Scene {
 
   /// lever_i = 1.5 * max over 256 seeded random configurations of max_s |d c_s / d q_i| (finite differences),
   /// the most any sphere centre moves per radian of joint i. Robot-agnostic; the factor covers unsampled poses.
-  /// The same per link (link_lever_, its own spheres): 0 exactly where joint i does not move the link.
+  /// The same per link (link_lever_, its own spheres), and whether joint i moves the link's frame at all
+  /// (link_moves_: a joint can turn a link whose sphere centres all lie on its axis). A robot with a finger
+  /// opening is sampled at its current opening and at both ends of its range (128 samples each): a finger's
+  /// distance to any joint axis is convex in the opening, so the bounds hold whatever opening is set later.
   void estimate_lever_arms() {
     const int dof = robot_.dof();
     lever_ = Configuration::Zero(dof);
     link_lever_.assign(static_cast<std::size_t>(num_links_) * dof, 0.0);
+    link_moves_.assign(static_cast<std::size_t>(num_links_) * dof, 0);
     Rng rng(0x5eed);
-    std::vector<se3::Pose> poses(num_links_), moved(num_links_);
-    constexpr double kStep = 1e-4;
-    for (int sample = 0; sample < 256; ++sample) {
-      const Configuration q = robot_.random_configuration(rng);
-      robot_.link_poses(q, poses);
-      for (int j = 0; j < dof; ++j) {
-        Configuration qj = q;
-        qj[j] += (qj[j] + kStep <= robot_.upper_limits()[j]) ? kStep : -kStep;
-        robot_.link_poses(qj, moved);
-        for (int l : links_with_spheres_) {
-          double& speed = link_lever_[static_cast<std::size_t>(l) * dof + j];
-          for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i)
-            speed = std::max(speed, (moved[l] * local_center_[i] - poses[l] * local_center_[i]).norm() / kStep);
-          lever_[j] = std::max(lever_[j], speed);
-        }
+    sample_lever_arms(robot_, 256, rng);
+    if constexpr (requires(R& r) { r.set_finger_opening(R::kMaxFingerOpening); }) {
+      for (const double opening : {0.0, R::kMaxFingerOpening}) {
+        R probe = robot_;
+        probe.set_finger_opening(opening);
+        sample_lever_arms(probe, 128, rng);
       }
     }
     lever_ *= 1.5;
     for (double& v : link_lever_) v *= 1.5;
+  }
+
+  /// estimate_lever_arms' maxima over `samples` random configurations of `robot`.
+  void sample_lever_arms(const R& robot, int samples, Rng& rng) {
+    const int dof = robot.dof();
+    std::vector<se3::Pose> poses(num_links_), moved(num_links_);
+    constexpr double kStep = 1e-4;
+    for (int sample = 0; sample < samples; ++sample) {
+      const Configuration q = robot.random_configuration(rng);
+      robot.link_poses(q, poses);
+      for (int j = 0; j < dof; ++j) {
+        Configuration qj = q;
+        qj[j] += (qj[j] + kStep <= robot.upper_limits()[j]) ? kStep : -kStep;
+        robot.link_poses(qj, moved);
+        for (int l : links_with_spheres_) {
+          const std::size_t row = static_cast<std::size_t>(l) * dof + j;
+          double& speed = link_lever_[row];
+          for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i)
+            speed = std::max(speed, (moved[l] * local_center_[i] - poses[l] * local_center_[i]).norm() / kStep);
+          lever_[j] = std::max(lever_[j], speed);
+          if ((moved[l].matrix() - poses[l].matrix()).cwiseAbs().maxCoeff() > 0.0) link_moves_[row] = 1;
+        }
+      }
+    }
   }
 
   /// Conservative cover of a held cloud: one sphere per occupied voxel, centred at the mean of its points, with a
@@ -736,12 +756,13 @@ class Scene {
     const int dof = robot_.dof();
     const Configuration magnitude = step.cwiseAbs();
     const auto lever = [&](int link, int joint) { return link_lever_[static_cast<std::size_t>(link) * dof + joint]; };
+    const auto moves = [&](int link, int joint) { return link_moves_[static_cast<std::size_t>(link) * dof + joint] != 0; };
     const auto relative_step = [&](int a, int b, double b_extension) {
       double sum = 0.0;
       for (int j = 0; j < dof; ++j) {
-        const double la = lever(a, j), lb = lever(b, j);
-        if (la > 0.0 && lb > 0.0) continue;
-        sum += magnitude[j] * (lb > 0.0 ? lb + b_extension : la);
+        const bool moves_a = moves(a, j), moves_b = moves(b, j);
+        if (moves_a == moves_b) continue;  // both rigidly, or neither
+        sum += magnitude[j] * (moves_b ? lever(b, j) + b_extension : lever(a, j));
       }
       return sum;
     };
@@ -757,7 +778,7 @@ class Scene {
       const Attachment& held = attached_[h];
       if (!std::isfinite(held.lever_extension)) return false;
       double moving = 0.0;  // the joints that move the held link
-      for (int j = 0; j < dof; ++j) moving += lever(held.link, j) > 0.0 ? magnitude[j] : 0.0;
+      for (int j = 0; j < dof; ++j) moving += moves(held.link, j) ? magnitude[j] : 0.0;
       ws.held_step[h] = ws.link_step[held.link] + held.lever_extension * moving;
       for (int l : links_with_spheres_)
         ws.held_link_step[h * static_cast<std::size_t>(num_links_) + l] = relative_step(l, held.link, held.lever_extension);
@@ -914,7 +935,10 @@ class Scene {
     const auto visit = [&](Kind kind, std::size_t count) {
       for (std::size_t k = 0; k < count; ++k) {
         const double overlap = allowance(kind, k, link, held);
-        if (overlap < 0.0 || !within(kind, k, c, r, overlap, enough)) continue;
+        if (overlap < 0.0) continue;
+        // A box's overlap is not taken at the bound: a sphere inside it whose radius the overlap exceeds is
+        // tested as a point (radius clamped at 0), so the bound's shrunk radius would not cover it.
+        if (!within(kind, k, c, r, kind == Kind::kBox ? 0.0 : overlap, enough)) continue;
         if (near.count == NearObstacles::kCapacity) near.overflow = true;
         else near.entries[near.count++] = {kind, static_cast<int>(k), overlap};
       }
@@ -1150,6 +1174,7 @@ class Scene {
   /// sphere centre s of that link plus |p - s| (|w_j x (p - s)| <= |p - s| for a unit axis w_j), so the link's
   /// lever arm for j plus min_s |p - s| bounds it.
   double held_lever_extension(const Attachment& a) const {
+    if (a.link < 0 || a.link >= num_links_) return std::numeric_limits<double>::infinity();  // a robot changed under it
     const int b = link_begin_[a.link], e = link_begin_[a.link + 1];
     if (b == e) return std::numeric_limits<double>::infinity();
     auto extension = [&](const Eigen::Vector3d& p) {
@@ -1257,6 +1282,7 @@ class Scene {
   std::vector<std::pair<int, int>> self_pairs_;
   Configuration lever_;
   std::vector<double> link_lever_;  ///< num_links x dof, row-major (estimate_lever_arms)
+  std::vector<char> link_moves_;    ///< num_links x dof: joint moves the link's frame
   std::vector<CloudEntry> clouds_;
   std::vector<BoxEntry> boxes_;
   std::vector<SphereEntry> spheres_;
