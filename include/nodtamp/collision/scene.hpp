@@ -517,29 +517,30 @@ class Scene {
   /// lever_i = 1.5 * max over 256 seeded random configurations of max_s |d c_s / d q_i| (finite differences),
   /// the most any sphere centre moves per radian of joint i. Robot-agnostic; the factor covers unsampled poses.
   /// The same per link (link_lever_, its own spheres), and whether joint i moves the link's frame at all
-  /// (link_moves_: a joint can turn a link whose sphere centres all lie on its axis). A robot with a finger
-  /// opening is sampled at its current opening and at both ends of its range (128 samples each): a finger's
-  /// distance to any joint axis is convex in the opening, so the bounds hold whatever opening is set later.
+  /// (link_moves_: a joint can turn a link whose sphere centres all lie on its axis). For the per-link rows a robot
+  /// with a finger opening is also sampled at both ends of its range (128 samples each): a finger's distance to any
+  /// joint axis is convex in the opening, so they hold whatever opening is set later. lever_, which sets the sphere
+  /// step, stays the current opening's (so that the discretization of every motion is unchanged).
   void estimate_lever_arms() {
     const int dof = robot_.dof();
     lever_ = Configuration::Zero(dof);
     link_lever_.assign(static_cast<std::size_t>(num_links_) * dof, 0.0);
     link_moves_.assign(static_cast<std::size_t>(num_links_) * dof, 0);
     Rng rng(0x5eed);
-    sample_lever_arms(robot_, 256, rng);
+    sample_lever_arms(robot_, 256, rng, true);
     if constexpr (requires(R& r) { r.set_finger_opening(R::kMaxFingerOpening); }) {
       for (const double opening : {0.0, R::kMaxFingerOpening}) {
         R probe = robot_;
         probe.set_finger_opening(opening);
-        sample_lever_arms(probe, 128, rng);
+        sample_lever_arms(probe, 128, rng, false);
       }
     }
     lever_ *= 1.5;
     for (double& v : link_lever_) v *= 1.5;
   }
 
-  /// estimate_lever_arms' maxima over `samples` random configurations of `robot`.
-  void sample_lever_arms(const R& robot, int samples, Rng& rng) {
+  /// estimate_lever_arms' maxima over `samples` random configurations of `robot` (of lever_ too with `global`).
+  void sample_lever_arms(const R& robot, int samples, Rng& rng, bool global) {
     const int dof = robot.dof();
     std::vector<se3::Pose> poses(num_links_), moved(num_links_);
     constexpr double kStep = 1e-4;
@@ -555,7 +556,7 @@ class Scene {
           double& speed = link_lever_[row];
           for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i)
             speed = std::max(speed, (moved[l] * local_center_[i] - poses[l] * local_center_[i]).norm() / kStep);
-          lever_[j] = std::max(lever_[j], speed);
+          if (global) lever_[j] = std::max(lever_[j], speed);
           if ((moved[l].matrix() - poses[l].matrix()).cwiseAbs().maxCoeff() > 0.0) link_moves_[row] = 1;
         }
       }
