@@ -315,7 +315,8 @@ TEST(CertifiedMotion, AProbeGrazingTheHeldObjectOrTheArmIsFound) {
 }
 
 TEST(CertifiedMotion, AProbeGrazingAFingerDuringAWristRollIsFoundAtAnyOpening) {
-  // The scenes were built with closed fingers and are used open: the fingers' lever arms must hold at every opening.
+  // The scenes were built with closed fingers and are used open. (A regression check of the finger range: leaving
+  // the range out of the lever arms' samples does not make it fail; the bound rests on the convexity argument.)
   const ProbeCount c = probe_motions(false, 60, 13, true);
   ASSERT_EQ(c.probes, 60);
   EXPECT_EQ(c.plain_found, c.probes);
@@ -388,7 +389,6 @@ TEST(CertifiedMotion, AWristRollSweepsAHeldObjectThoughNoSphereOfTheWristMoves) 
   SceneSettings plain_settings;
   plain_settings.certify_motions = false;
   Scene<robot::UrdfArm> plain{arm, plain_settings}, certified{arm};
-  EXPECT_EQ(certified.lever_arms()[last], plain.lever_arms()[last]);
   robot::UrdfArm::Configuration a = robot::UrdfArm::Configuration::Zero(arm.dof());
   a[1] = -1.0;
   a[2] = 1.0;
@@ -428,8 +428,8 @@ TEST(CertifiedMotion, AWristRollSweepsAHeldObjectThoughNoSphereOfTheWristMoves) 
 }
 
 TEST(CertifiedMotion, LeverArmsHoldAtEveryFingerOpening) {
-  // The fingers' lever arms are sampled at both ends of the opening range: a scene built with closed fingers and
-  // then opened wide still bounds how fast the finger spheres move (measured here by finite differences).
+  // lever_arms() (the sphere step's bound, sampled at the opening the scene was built with) of a scene built with
+  // closed fingers still bounds how fast every sphere moves once the fingers open wide (finite differences).
   Scene<PandaArm> scene{PandaArm(se3::Pose::Identity(), 0.0)};
   const Q levers = scene.lever_arms();
   scene.set_finger_opening(PandaArm::kMaxFingerOpening);

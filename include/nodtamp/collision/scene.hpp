@@ -37,9 +37,6 @@
 
 namespace nodtamp::collision {
 
-
-
-
 struct SceneSettings {
   SphereCloudSettings cloud;         ///< distance-grid settings of every obstacle cloud
   double attached_voxel_size = 0.01;  ///< held clouds are covered by one sphere per voxel of this edge (m)
@@ -366,7 +363,6 @@ class Scene {
     if (!(sweep > 0.0) || !(length > 0.0)) return resolution;
     return std::min(resolution, length * settings_.max_sphere_step / sweep);
   }
-
 
  public:
   /// The first contact found at q (the reason q is invalid), or nothing when q is valid.
@@ -815,13 +811,8 @@ class Scene {
         const double apart = best * step + bound_radius_[la] + bound_radius_[lb];
         if ((ws.bound_centers[la] - ws.bound_centers[lb]).squaredNorm() >= apart * apart) continue;
         ensure_link_centers(ws, la);
-        ensure_link_centers(ws, lb);
         for (int i = link_begin_[la]; i < link_begin_[la + 1]; ++i)
-          for (int j = link_begin_[lb]; j < link_begin_[lb + 1]; ++j) {
-            const double apart_ij = best * step + radius_[i] + radius_[j];  // closer than this lowers best
-            const double d2 = (ws.centers[i] - ws.centers[j]).squaredNorm();
-            if (d2 < apart_ij * apart_ij) best = (std::sqrt(d2) - radius_[i] - radius_[j]) / step;
-          }
+          best = steps_to_link(ws, ws.centers[i], radius_[i], lb, step, best);
         if (best < 1.0) return 0.0;
       }
     }
@@ -855,12 +846,19 @@ class Scene {
       if (held.link_allowed[l] || !(step > 0.0)) continue;
       const double apart = best * step + held.bound_radius + bound_radius_[l];
       if ((bound_c - ws.bound_centers[l]).squaredNorm() >= apart * apart) continue;
-      ensure_link_centers(ws, l);
-      for (int i = link_begin_[l]; i < link_begin_[l + 1]; ++i) {
-        const double apart_i = best * step + held.bound_radius + radius_[i];
-        const double d2 = (bound_c - ws.centers[i]).squaredNorm();
-        if (d2 < apart_i * apart_i) best = (std::sqrt(d2) - held.bound_radius - radius_[i]) / step;
-      }
+      best = steps_to_link(ws, bound_c, held.bound_radius, l, step, best);
+    }
+    return best;
+  }
+
+  /// min(best, min over the spheres s of `link` of (|c - c_s| - r - r_s) / step): how many steps of `step` the
+  /// sphere (c, r) stays clear of the link's spheres. Only spheres closer than `best` steps take a square root.
+  double steps_to_link(Workspace& ws, const Eigen::Vector3d& c, double r, int link, double step, double best) const {
+    ensure_link_centers(ws, link);
+    for (int i = link_begin_[link]; i < link_begin_[link + 1]; ++i) {
+      const double apart = best * step + r + radius_[i];  // closer than this lowers best
+      const double d2 = (c - ws.centers[i]).squaredNorm();
+      if (d2 < apart * apart) best = (std::sqrt(d2) - r - radius_[i]) / step;
     }
     return best;
   }

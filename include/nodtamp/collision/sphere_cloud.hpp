@@ -98,15 +98,8 @@ class SphereCloud {
     if (empty()) return std::numeric_limits<double>::infinity();
     const double gap = (lo_ - c).cwiseMax(c - hi_).cwiseMax(0.0).norm();
     if (gap >= sufficient) return gap;
-    const double fx = (c.x() - grid_origin_.x()) * inv_h_;
-    const double fy = (c.y() - grid_origin_.y()) * inv_h_;
-    const double fz = (c.z() - grid_origin_.z()) * inv_h_;
-    if (fx >= 0.0 && fy >= 0.0 && fz >= 0.0 && fx < nx_ && fy < ny_ && fz < nz_) {
-      const auto ix = static_cast<std::size_t>(fx), iy = static_cast<std::size_t>(fy), iz = static_cast<std::size_t>(fz);
-      const double d = distance_[ix + static_cast<std::size_t>(nx_) * (iy + static_cast<std::size_t>(ny_) * iz)];
-      return std::max(gap, d - band_);
-    }
-    return gap;
+    const float* d = grid_cell(c);
+    return d ? std::max(gap, *d - band_) : gap;
   }
 
   /// The reference answer: a scan of every point.
@@ -134,18 +127,24 @@ class SphereCloud {
     // a scene holds several clouds and most of them are far from most links).
     const Eigen::Vector3d gap = (lo_ - c).cwiseMax(c - hi_).cwiseMax(0.0);
     if (gap.squaredNorm() > reach * reach) return kFree;
-    const double fx = (c.x() - grid_origin_.x()) * inv_h_;
-    const double fy = (c.y() - grid_origin_.y()) * inv_h_;
-    const double fz = (c.z() - grid_origin_.z()) * inv_h_;
-    // The comparisons are written so that NaN falls through to "outside" and then to the exact scan.
-    if (fx >= 0.0 && fy >= 0.0 && fz >= 0.0 && fx < nx_ && fy < ny_ && fz < nz_) {
-      const auto ix = static_cast<std::size_t>(fx), iy = static_cast<std::size_t>(fy), iz = static_cast<std::size_t>(fz);
-      const double d = distance_[ix + static_cast<std::size_t>(nx_) * (iy + static_cast<std::size_t>(ny_) * iz)];
+    if (const float* cell = grid_cell(c)) {
+      const double d = *cell;
       if (d - band_ > reach) return kFree;
       if (d + band_ <= reach) return kCollides;
       return kUnknown;
     }
     return kUnknown;  // outside the grid, within reach of the bounding box (or NaN): the exact scan decides
+  }
+
+  /// The distance-grid cell holding c, or nullptr outside the grid. The comparisons are written so that NaN falls
+  /// through to "outside".
+  const float* grid_cell(const Eigen::Vector3d& c) const {
+    const double fx = (c.x() - grid_origin_.x()) * inv_h_;
+    const double fy = (c.y() - grid_origin_.y()) * inv_h_;
+    const double fz = (c.z() - grid_origin_.z()) * inv_h_;
+    if (!(fx >= 0.0 && fy >= 0.0 && fz >= 0.0 && fx < nx_ && fy < ny_ && fz < nz_)) return nullptr;
+    const auto ix = static_cast<std::size_t>(fx), iy = static_cast<std::size_t>(fy), iz = static_cast<std::size_t>(fz);
+    return &distance_[ix + static_cast<std::size_t>(nx_) * (iy + static_cast<std::size_t>(ny_) * iz)];
   }
 
   bool exact_scan(const Eigen::Vector3d& c, double reach) const {
