@@ -468,3 +468,36 @@ TEST(NdfOptimize, EvaluateCostsIsTheReportedFinalCost) {
   EXPECT_THROW(optimize::evaluate_costs(field, shape, X, Features(z.leftCols(3)), settings, {T_star}), InvalidArgument);
   EXPECT_TRUE(optimize::evaluate_costs(field, shape, X, z, settings, {}).empty());
 }
+
+// One iteration moves the pose by at most max_step_translation (and max_step_rotation): from 1 cm off the optimum,
+// five iterations of at most 1 mm end at least 5 mm short of it, where the default bound lets them arrive; on both
+// methods. (A learned field's flat directions gave LM steps of 1e11 m before the bound.)
+TEST(NdfOptimize, StepsAreBoundedByTheSettings) {
+  const AnalyticField field;
+  const test::CupParams cup;
+  const auto shape = field.encode(test::sample_cup(cup, 2000, 3, 0.0005));
+  const Points X = gripper_queries(200);
+  Rng rng(31);
+  for (const auto method : {optimize::Method::kLevenbergMarquardt, optimize::Method::kLbfgs}) {
+    for (int c = 0; c < 3; ++c) {
+      const Pose T_star = random_grasp(rng, cup);
+      const Features z = descriptor::features_at(field, shape, X, T_star);
+      const Pose warm = se3::make_pose(T_star.linear(), T_star.translation() + Eigen::Vector3d(0.01, 0.0, 0.0));
+      OptimizeSettings settings;
+      settings.method = method;
+      settings.num_starts_with_warm = 0;
+      settings.max_iterations = method == optimize::Method::kLbfgs ? 200 : 30;
+      const auto free_run = optimize::optimize(field, shape, X, z, settings, warm);
+      EXPECT_TRUE(close(free_run.world_T_local, T_star, 0.001, 1 * kDeg)) << "start " << c;
+      settings.max_iterations = 5;
+      settings.max_step_translation = 0.001;
+      const auto bounded = optimize::optimize(field, shape, X, z, settings, warm);
+      EXPECT_LE(se3::distance(bounded.world_T_local, warm).translation, 0.005 + 1e-9) << "start " << c;
+      EXPECT_GE(se3::distance(bounded.world_T_local, T_star).translation, 0.005 - 1e-9) << "start " << c;
+    }
+  }
+  OptimizeSettings bad;
+  bad.max_step_rotation = 0.0;
+  EXPECT_THROW(optimize::optimize(field, shape, X, descriptor::features_at(field, shape, X, Pose::Identity()), bad),
+               InvalidArgument);
+}

@@ -1,5 +1,5 @@
 // The dispatched float product against a double-precision reference, on both kernels (the AVX2+FMA one where the
-// CPU has it, and the portable one), over shapes with and without full 16 x 4 tiles and over blocks of larger
+// CPU has it, and the portable one), over shapes with and without full 16 x 6 and 16 x 4 tiles and over blocks of larger
 // matrices; and the run-time choice itself.
 #include <gtest/gtest.h>
 
@@ -43,7 +43,7 @@ TEST(Gemm, BothKernelsMatchTheProductWithinFloatRounding) {
     for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
     return m;
   };
-  const std::vector<Eigen::Index> rows = {1, 15, 16, 17, 40, 256}, cols = {1, 3, 4, 5, 13, 500}, depths = {1, 7, 256};
+  const std::vector<Eigen::Index> rows = {1, 15, 16, 17, 40, 256}, cols = {1, 3, 4, 5, 6, 10, 11, 13, 500}, depths = {1, 7, 256};
   for (simd::Isa isa : {simd::Isa::kPortable, simd::Isa::kAvx2Fma}) {
     const IsaScope scope(isa);
     for (Eigen::Index m : rows)

@@ -51,7 +51,7 @@ struct Options {
   std::vector<std::string> tasks = {"MugPicking", "MugInsertion", "TableClear", "TableClearHard"};
   std::vector<std::string> methods = {"NDF+", "MimicGen+", "NSC", "Ours(-MP)", "Ours(-SR)", "Ours"};
   std::string field = "analytic";
-  std::string model = std::string(NODTAMP_SOURCE_DATA_DIR) + "/models/ndf_mug_small.safetensors";
+  std::string model = std::string(NODTAMP_SOURCE_DATA_DIR) + "/models/ndf_mug_e2e.safetensors";
   std::string demos = std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos";
   std::string executor = "kinematic";
   std::uint64_t seed = 1000;

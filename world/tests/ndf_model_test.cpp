@@ -1,7 +1,8 @@
-// Our own shipped NDF model (data/models/ndf_mug_small.safetensors, trained by tools/train_ndf.py on the
-// reference world's procedural mugs): it loads, models the field, and predicts the occupancy of held-out
-// procedural mugs (seeds never used in training: train 1000..1399, test 100000..100049, here 200000..200004)
-// from partial camera clouds, through the C++ inference.
+// Our own shipped NDF models (data/models/ndf_mug_e2e.safetensors, trained end to end, and
+// ndf_mug_small.safetensors, a frozen trunk; both by tools/train_ndf.py on the reference world's procedural mugs):
+// they load, model the field, and predict the occupancy of held-out procedural mugs (seeds never used in training:
+// train 1000..1239 and 10000..13999, test 100000..100049, here 200000..200004) from partial camera clouds, through
+// the C++ inference.
 #include "ndf_test_support.hpp"
 
 #include <nodtamp/world/mug_occupancy_data.hpp>
@@ -14,16 +15,14 @@ namespace {
 
 using descriptor::neural::NdfField;
 
-const std::filesystem::path kModel = std::filesystem::path(NODTAMP_SOURCE_DATA_DIR) / "models" / "ndf_mug_small.safetensors";
+const std::filesystem::path kModels = std::filesystem::path(NODTAMP_SOURCE_DATA_DIR) / "models";
 
-// Thresholds below the measured held-out numbers (docs/neural.md) with a margin for the 5-mug sample.
-constexpr double kMinAccuracy = 0.83;  // measured 0.857 on these 5 mugs, 0.867 on the 50 held-out test mugs
-constexpr double kMinIou = 0.35;       // measured 0.425 here, 0.474 on the 50 test mugs
+struct HeldOutScore {
+  double accuracy = 0.0, iou = 0.0, all_outside = 0.0;
+};
 
-TEST(NdfShippedModel, PredictsOccupancyOfHeldOutMugs) {
-  ASSERT_TRUE(std::filesystem::exists(kModel)) << kModel << " is missing (tools/train_ndf.py, docs/neural.md)";
-  const NdfField field = NdfField::load(kModel);
-  EXPECT_EQ(field.network().weights().latent_dim, 32);
+// Occupancy of the 5 held-out mugs (test family, four cameras, 1 mm) through the C++ inference, threshold 0.5.
+HeldOutScore score_held_out(const NdfField& field) {
   long long correct = 0, total = 0, tp = 0, fp = 0, fn = 0, inside = 0;
   for (std::uint64_t seed = 200000; seed < 200005; ++seed) {
     const auto sample = world::make_mug_occupancy_sample(seed);
@@ -38,14 +37,79 @@ TEST(NdfShippedModel, PredictsOccupancyOfHeldOutMugs) {
       ++total;
     }
   }
-  const double accuracy = static_cast<double>(correct) / static_cast<double>(total);
-  const double iou = static_cast<double>(tp) / static_cast<double>(tp + fp + fn);
-  const double majority = 1.0 - static_cast<double>(inside) / static_cast<double>(total);
-  std::printf("[shipped model] 5 held-out mugs, %lld queries: accuracy %.4f, IoU %.4f (all-outside baseline %.4f)\n",
-              total, accuracy, iou, majority);
-  EXPECT_GT(accuracy, kMinAccuracy);
-  EXPECT_GT(iou, kMinIou);
-  EXPECT_GT(accuracy, majority + 0.02);  // better than answering "outside" everywhere
+  return {static_cast<double>(correct) / static_cast<double>(total),
+          static_cast<double>(tp) / static_cast<double>(tp + fp + fn),
+          1.0 - static_cast<double>(inside) / static_cast<double>(total)};
+}
+
+// Thresholds below the measured held-out numbers (docs/neural.md) with a margin for the 5-mug sample.
+TEST(NdfShippedModel, FrozenTrunkModelPredictsOccupancyOfHeldOutMugs) {
+  const auto path = kModels / "ndf_mug_small.safetensors";
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is missing (tools/train_ndf.py, docs/neural.md)";
+  const NdfField field = NdfField::load(path);
+  EXPECT_EQ(field.network().weights().latent_dim, 32);
+  const HeldOutScore s = score_held_out(field);
+  std::printf("[frozen-trunk model] 5 held-out mugs: accuracy %.4f, IoU %.4f (all-outside baseline %.4f)\n",
+              s.accuracy, s.iou, s.all_outside);
+  EXPECT_GT(s.accuracy, 0.83);  // measured 0.857 on these 5 mugs, 0.867 on the 50 held-out test mugs
+  EXPECT_GT(s.iou, 0.35);       // measured 0.425 here, 0.474 on the 50 test mugs
+  EXPECT_GT(s.accuracy, s.all_outside + 0.02);  // better than answering "outside" everywhere
+}
+
+TEST(NdfShippedModel, EndToEndModelPredictsOccupancyOfHeldOutMugs) {
+  const auto path = kModels / "ndf_mug_e2e.safetensors";
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is missing (tools/train_ndf.py train-e2e, docs/neural.md)";
+  const NdfField field = NdfField::load(path);
+  EXPECT_EQ(field.network().weights().encoder_hidden, 64);
+  EXPECT_EQ(field.network().weights().latent_dim, 64);
+  const HeldOutScore s = score_held_out(field);
+  std::printf("[end-to-end model] 5 held-out mugs: accuracy %.4f, IoU %.4f (all-outside baseline %.4f)\n",
+              s.accuracy, s.iou, s.all_outside);
+  EXPECT_GT(s.accuracy, 0.91);  // measured 0.934 on these 5 mugs, 0.929 on the 50 held-out test mugs
+  EXPECT_GT(s.iou, 0.62);       // measured 0.700 here, 0.683 on the 50 test mugs
+  EXPECT_GT(s.accuracy, s.all_outside + 0.05);
+}
+
+// The training distribution's settings: a random camera subset, drawn noise, a filled sparse cloud; the defaults
+// stay the test family seen by all four cameras at the fixed noise.
+TEST(MugOccupancySample, WiderSettingsDrawCamerasNoiseAndFillSparseClouds) {
+  const auto plain = world::make_mug_occupancy_sample(200000);
+  EXPECT_EQ(plain.cameras, 4);
+  EXPECT_EQ(plain.seen_points, 500);
+  EXPECT_DOUBLE_EQ(plain.noise_sigma, 0.001);
+  world::MugOccupancySettings wide;
+  wide.cloud_points = 1000;
+  wide.shape_spread = 1.3;
+  wide.noise_sigma = 0.001;
+  wide.noise_sigma_max = 0.005;
+  wide.min_cameras = 1;
+  wide.allow_fewer_points = true;
+  int single_camera = 0, filled = 0;
+  for (std::uint64_t seed = 300000; seed < 300040; ++seed) {
+    const auto sample = world::make_mug_occupancy_sample(seed, wide);
+    ASSERT_EQ(sample.cloud.cols(), 1000);
+    EXPECT_GE(sample.cameras, 1);
+    EXPECT_LE(sample.cameras, 4);
+    EXPECT_GE(sample.noise_sigma, 0.001);
+    EXPECT_LE(sample.noise_sigma, 0.005);
+    single_camera += sample.cameras == 1;
+    if (sample.seen_points < 1000) {
+      ++filled;
+      for (Eigen::Index i = sample.seen_points; i < 1000; ++i)  // the fill repeats the seen points in order
+        EXPECT_EQ(sample.cloud.col(i), sample.cloud.col(i % sample.seen_points));
+    }
+    const se3::Pose mug_T_world = se3::inverse(sample.world_T_mug);
+    for (Eigen::Index q = 0; q < sample.queries.cols(); q += 50)  // the labels' identity (file comment)
+      EXPECT_EQ(sample.inside[static_cast<std::size_t>(q)] != 0,
+                world::mug_inside(sample.mug, mug_T_world * Eigen::Vector3d(sample.queries.col(q))));
+  }
+  EXPECT_GT(single_camera, 0);  // 40 draws of 1..4 cameras
+  EXPECT_GT(filled, 0);         // one camera at 320 x 240 sees ~550 points of a mug
+  wide.allow_fewer_points = false;
+  wide.cloud_points = 5000;
+  EXPECT_THROW(world::make_mug_occupancy_sample(300000, wide), InvalidArgument);
+  wide.min_cameras = 0;
+  EXPECT_THROW(world::make_mug_occupancy_sample(300000, wide), InvalidArgument);
 }
 
 }  // namespace

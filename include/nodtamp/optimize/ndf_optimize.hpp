@@ -107,6 +107,11 @@ struct OptimizeSettings {
   // without it keep all ones).
   bool use_local_feature_weights = false;
   double step_tolerance = 1e-6;   // converged when |xi| (m and rad) falls below this (1 um, 1 urad)
+  // The longest step one iteration may take (the whole tangent is shortened, its direction kept): where the
+  // features are flat in some direction (a learned field far from the surface) the damped Gauss-Newton step can be
+  // metres to 1e11 m long, and the field then refuses the queries. Far above any step of a converging run.
+  double max_step_translation = 0.2;  // m
+  double max_step_rotation = 1.0;     // rad
   double cost_tolerance = 1e-10;  // ... or the relative cost decrease does
   double time_limit_s = 1.0;
   std::uint64_t seed = 0;
@@ -146,6 +151,14 @@ struct OptimizeResult {
 };
 
 namespace detail_opt {
+
+/// xi shortened as a whole to the settings' longest step: |rho| <= max_step_translation, |omega| <= max_step_rotation.
+inline se3::Tangent bounded_step(const se3::Tangent& xi, const OptimizeSettings& settings) {
+  const double rho = xi.head<3>().norm(), omega = xi.tail<3>().norm();
+  const double shrink = std::min({1.0, settings.max_step_translation / std::max(rho, 1e-300),
+                                  settings.max_step_rotation / std::max(omega, 1e-300)});
+  return shrink < 1.0 ? se3::Tangent(xi * shrink) : xi;
+}
 
 /// One residual problem: the loss of target features on a fixed set of local queries.
 template <class Field>
@@ -338,6 +351,8 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       !std::isfinite(settings.refine_separation) || !std::isfinite(settings.refine_separation_rad))
     detail::fail("optimize: refine_separation and refine_separation_rad must be finite and >= 0");
   if (settings.loss == Loss::kL1 && !(settings.l1_epsilon > 0.0)) detail::fail("optimize: l1_epsilon must be > 0");
+  if (!(settings.max_step_translation > 0.0) || !(settings.max_step_rotation > 0.0))
+    detail::fail("optimize: max_step_translation and max_step_rotation must be > 0");
   if (!(settings.time_limit_s > 0.0)) detail::fail("optimize: time_limit_s must be > 0");
   if (settings.upright) {
     detail::require_finite(settings.upright->world_axis, "optimize: upright.world_axis");
@@ -470,6 +485,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
         xi = damped.ldlt().solve(-st.gradient);
       }
       if (!xi.allFinite()) { st.converged = true; return false; }
+      xi = detail_opt::bounded_step(xi, settings);
       const se3::Pose T_new = st.T * se3::exp(xi);
       const auto e = evaluate(prob, st, T_new);
       if (e.cost < st.cost) {
@@ -502,7 +518,7 @@ OptimizeResult optimize(const Field& field, const typename Field::Shape& shape, 
       const double beta = st.y_hist[k].dot(q) / st.y_hist[k].dot(st.s_hist[k]);
       q += (alpha[k] - beta) * st.s_hist[k];
     }
-    se3::Tangent dir = -q;
+    se3::Tangent dir = detail_opt::bounded_step(-q, settings);
     double slope = dir.dot(st.gradient);
     if (!(slope < 0.0)) { dir = -st.gradient * (0.01 / std::max(st.gradient.norm(), 1e-300)); slope = dir.dot(st.gradient); st.s_hist.clear(); st.y_hist.clear(); }
     double t = 1.0;

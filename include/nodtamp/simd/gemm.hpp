@@ -20,15 +20,19 @@ namespace detail {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 using Float8 = float __attribute__((vector_size(32)));
 
-/// C[0:16, 0:4] (+)= A[0:16, 0:k] B[0:k, 0:4] (column-major, leading dimensions lda, ldb, ldc): eight accumulators,
-/// two A vectors and one broadcast stay in the 16 ymm registers.
-template <bool Accumulate>
-__attribute__((target("avx2,fma"), always_inline)) inline void gemm_tile_16x4(const float* a, Eigen::Index lda,
+/// C[0:16, 0:N] (+)= A[0:16, 0:k] B[0:k, 0:N] (column-major, leading dimensions lda, ldb, ldc), N = 6 or 4:
+/// 2N accumulators, two A vectors and one broadcast stay in the 16 ymm registers. Six columns keep twelve FMAs in
+/// flight, enough to cover the FMA latency on both ports (four columns left the kernel at ~45% of peak).
+template <bool Accumulate, int N>
+__attribute__((target("avx2,fma"), always_inline)) inline void gemm_tile_16xn(const float* a, Eigen::Index lda,
                                                                               const float* b, Eigen::Index ldb, float* c,
                                                                               Eigen::Index ldc, Eigen::Index k) {
-  Float8 acc[2][4] = {};
+  // The j loops are unrolled by hand's order: at -O2 (RelWithDebInfo, distribution builds) GCC 12 keeps them rolled
+  // and acc in memory, which made the kernel 2.8x slower than at -O3.
+  Float8 acc[2][N] = {};
   if constexpr (Accumulate)
-    for (int j = 0; j < 4; ++j) {
+#pragma GCC unroll 6
+    for (int j = 0; j < N; ++j) {
       std::memcpy(&acc[0][j], c + j * ldc, sizeof(Float8));
       std::memcpy(&acc[1][j], c + j * ldc + 8, sizeof(Float8));
     }
@@ -36,26 +40,37 @@ __attribute__((target("avx2,fma"), always_inline)) inline void gemm_tile_16x4(co
     Float8 a0, a1;
     std::memcpy(&a0, a + p * lda, sizeof a0);
     std::memcpy(&a1, a + p * lda + 8, sizeof a1);
-    for (int j = 0; j < 4; ++j) {
+#pragma GCC unroll 6
+    for (int j = 0; j < N; ++j) {
       const float bv = b[j * ldb + p];
       const Float8 bj = {bv, bv, bv, bv, bv, bv, bv, bv};
       acc[0][j] += a0 * bj;
       acc[1][j] += a1 * bj;
     }
   }
-  for (int j = 0; j < 4; ++j) {
+#pragma GCC unroll 6
+  for (int j = 0; j < N; ++j) {
     std::memcpy(c + j * ldc, &acc[0][j], sizeof(Float8));
     std::memcpy(c + j * ldc + 8, &acc[1][j], sizeof(Float8));
   }
 }
 
-/// The full 16 x 4 tiles of C (+)= A B; leaves the bottom m % 16 rows and the right n % 4 columns alone.
+/// The full tiles of C (+)= A B: 16 x 6, then one 16 x 4 where four columns are left; leaves the bottom m % 16 rows
+/// and the right columns that fill no tile (n % 6 % 4 of them) alone; returns how many columns it covered.
 template <bool Accumulate>
-__attribute__((target("avx2,fma"))) inline void gemm_tiles_avx2(const float* a, Eigen::Index lda, const float* b,
-                                                                Eigen::Index ldb, float* c, Eigen::Index ldc,
-                                                                Eigen::Index m, Eigen::Index n, Eigen::Index k) {
-  for (Eigen::Index j = 0; j + 4 <= n; j += 4)
-    for (Eigen::Index i = 0; i + 16 <= m; i += 16) gemm_tile_16x4<Accumulate>(a + i, lda, b + j * ldb, ldb, c + j * ldc + i, ldc, k);
+__attribute__((target("avx2,fma"))) inline Eigen::Index gemm_tiles_avx2(const float* a, Eigen::Index lda, const float* b,
+                                                                        Eigen::Index ldb, float* c, Eigen::Index ldc,
+                                                                        Eigen::Index m, Eigen::Index n, Eigen::Index k) {
+  Eigen::Index j = 0;
+  for (; j + 6 <= n; j += 6)
+    for (Eigen::Index i = 0; i + 16 <= m; i += 16)
+      gemm_tile_16xn<Accumulate, 6>(a + i, lda, b + j * ldb, ldb, c + j * ldc + i, ldc, k);
+  if (j + 4 <= n) {
+    for (Eigen::Index i = 0; i + 16 <= m; i += 16)
+      gemm_tile_16xn<Accumulate, 4>(a + i, lda, b + j * ldb, ldb, c + j * ldc + i, ldc, k);
+    j += 4;
+  }
+  return j;
 }
 #endif
 
@@ -73,8 +88,9 @@ void dispatched_gemm(Eigen::Ref<Eigen::MatrixXf>& c, const Eigen::Ref<const Eige
                           "x" + std::to_string(c.cols()));
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (!kCompiledForAvx2Fma && active_isa() == Isa::kAvx2Fma && m >= 16 && n >= 4 && k > 0) {
-    const Eigen::Index m16 = m - m % 16, n4 = n - n % 4;
-    gemm_tiles_avx2<Accumulate>(a.data(), a.outerStride(), b.data(), b.outerStride(), c.data(), c.outerStride(), m16, n4, k);
+    const Eigen::Index m16 = m - m % 16;
+    const Eigen::Index n4 = gemm_tiles_avx2<Accumulate>(a.data(), a.outerStride(), b.data(), b.outerStride(), c.data(),
+                                                        c.outerStride(), m16, n, k);
     if constexpr (Accumulate) {
       if (m16 < m) c.bottomRows(m - m16).noalias() += a.bottomRows(m - m16) * b;
       if (n4 < n) c.topRightCorner(m16, n - n4).noalias() += a.topRows(m16) * b.rightCols(n - n4);

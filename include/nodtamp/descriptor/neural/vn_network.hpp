@@ -319,6 +319,31 @@ inline MatrixXf vn_resnet_block(const VnResnetBlockWeights& w, const MatrixXf& x
   return out;
 }
 
+/// Blocks 1..4 see x = [net; pooled] with the pooled C x 3 features repeated at every point, so that
+/// W x = W[:, :C] net + W[:, C:] pooled at each point: the pooled halves of actvn_0's direction map and of the shortcut
+/// are products with 3 columns, not 3N (a quarter of the encoder's multiply-adds at every width).
+inline MatrixXf vn_resnet_block_pooled(const VnResnetBlockWeights& w, const MatrixXf& net, const MatrixXf& pooled) {
+  const Eigen::Index c = net.rows(), columns = net.cols();
+  const auto repeat = [&](MatrixXf& m, Eigen::Index row, const MatrixXf& per_point) {
+    for (Eigen::Index l = 0; l < columns; l += 3) m.block(row, l, per_point.rows(), 3) += per_point;
+  };
+  MatrixXf x(2 * c, columns);
+  x.topRows(c) = net;
+  x.bottomRows(c).setZero();
+  repeat(x, c, pooled);
+  MatrixXf direction(2 * c, columns);
+  simd::gemm(direction, w.actvn_0_dir.leftCols(c), net);
+  repeat(direction, 0, w.actvn_0_dir.rightCols(c) * pooled);
+  const MatrixXf a = vn_leaky_relu(x, direction);
+  const MatrixXf h = product(w.fc_0, a);
+  const MatrixXf b = vn_leaky_relu(h, product(w.actvn_1_dir, h));
+  MatrixXf out(c, columns);
+  simd::gemm(out, w.shortcut.leftCols(c), net);
+  repeat(out, 0, w.shortcut.rightCols(c) * pooled);
+  simd::gemm_add(out, w.fc_1, b);
+  return out;
+}
+
 }  // namespace detail
 
 /// The k nearest neighbours of each column of `points` (3 x N), the point itself included, nearest first;
@@ -398,13 +423,8 @@ class NdfNetwork {
 
     MatrixXf net = detail::product(w_.fc_pos, conv_pooled);  // [2C, 3N]
     net = detail::vn_resnet_block(w_.blocks[0], net);
-    MatrixXf concat(2 * c, 3 * n);
-    for (int b = 1; b < kEncoderBlocks; ++b) {
-      const MatrixXf pooled = detail::vn_mean_over_vectors(net);
-      concat.topRows(c) = net;
-      for (Eigen::Index i = 0; i < n; ++i) concat.block(c, 3 * i, c, 3) = pooled;
-      net = detail::vn_resnet_block(w_.blocks[static_cast<std::size_t>(b)], concat);
-    }
+    for (int b = 1; b < kEncoderBlocks; ++b)  // input [net; mean of net over the points]
+      net = detail::vn_resnet_block_pooled(w_.blocks[static_cast<std::size_t>(b)], net, detail::vn_mean_over_vectors(net));
     const MatrixXf pooled4 = detail::vn_mean_over_vectors(net);
     const MatrixXf activated = detail::vn_leaky_relu(pooled4, w_.actvn_c_dir * pooled4);
     const MatrixXf latent_channels = w_.fc_c * activated;  // [Z, 3]
