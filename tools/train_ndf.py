@@ -20,6 +20,7 @@ optimised BLAS (libopenblas0) and, for train-e2e, libjemalloc2 (docs/neural.md s
 """
 import argparse
 import json
+import os
 import struct
 import sys
 import time
@@ -310,10 +311,7 @@ def train(args):
             torch.save(feats, args.features_cache)
     else:
         feats = pooled_features(model, pts)
-    gain = 1.0 / float(feats.norm(dim=2).mean())
-    with torch.no_grad():
-        model.encoder.block_4.shortcut.map_to_feat.weight.mul_(gain)
-        model.encoder.block_4.fc_1.map_to_feat.weight.mul_(gain)
+    gain = scale_block4(model, feats)
     feats = feats * gain
     print(f"trunk features of {pts.shape[0]} shapes in {time.time() - t0:.0f}s (gain {gain:.3g})", flush=True)
     head = [p for n, p in model.named_parameters() if n.startswith(("encoder.actvn_c", "encoder.fc_c", "decoder."))]
@@ -372,9 +370,13 @@ def draw_clouds(pts, seen, idx, n, gen):
 def rescale_trunk(model, pts, shapes=16):
     """block_4 scaled so that the pooled trunk output is O(1) at init: the trunk is positively homogeneous in
     block_4's weights, so this only changes where training starts (the seeded init pools to ~1e-3)."""
+    return scale_block4(model, pooled_features(model, pts[:shapes], batch=4))
+
+
+def scale_block4(model, feats):
+    """Scales block_4's output maps by 1 / (mean norm of the pooled trunk features `feats`) and returns that gain."""
+    gain = 1.0 / float(feats.norm(dim=2).mean())
     with torch.no_grad():
-        f = pooled_features(model, pts[:shapes], batch=4)
-        gain = 1.0 / float(f.norm(dim=2).mean())
         model.encoder.block_4.shortcut.map_to_feat.weight.mul_(gain)
         model.encoder.block_4.fc_1.map_to_feat.weight.mul_(gain)
     return gain
@@ -420,7 +422,6 @@ def train_end_to_end(args):
         torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "schedule": sched.state_dict(),
                     "generator": gen.get_state(), "torch_rng": torch.get_rng_state(), "step": step,
                     "seconds": seconds, "settings": settings_of(args)}, args.checkpoint + ".tmp")
-        import os
         os.replace(args.checkpoint + ".tmp", args.checkpoint)
 
     t0 = time.time()
@@ -487,7 +488,6 @@ def reexec_with_retained_memory():
     is mapped and unmapped once per use; the page faults took 3x the arithmetic's time here (0.42 s against 1.35 s
     a step, 2 cores, Debian's torch 1.13). jemalloc told to keep its pages (Debian's libjemalloc2) avoids them; the
     script restarts itself under it when it is installed and not already loaded."""
-    import os
     if os.path.exists(JEMALLOC) and JEMALLOC not in os.environ.get("LD_PRELOAD", ""):
         env = dict(os.environ, LD_PRELOAD=JEMALLOC, MALLOC_CONF="dirty_decay_ms:-1,muzzy_decay_ms:-1,retain:true")
         os.execve(sys.executable, [sys.executable] + sys.argv, env)

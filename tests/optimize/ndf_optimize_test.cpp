@@ -471,7 +471,7 @@ TEST(NdfOptimize, EvaluateCostsIsTheReportedFinalCost) {
 
 // One iteration moves the pose by at most max_step_translation (and max_step_rotation): from 1 cm off the optimum,
 // five iterations of at most 1 mm end at least 5 mm short of it, where the default bound lets them arrive; on both
-// methods. (A learned field's flat directions gave LM steps of 1e11 m before the bound.)
+// methods. (A learned field's flat directions once put the queries 2e11 m away before the bound.)
 TEST(NdfOptimize, StepsAreBoundedByTheSettings) {
   const AnalyticField field;
   const test::CupParams cup;

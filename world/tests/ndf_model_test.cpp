@@ -42,32 +42,31 @@ HeldOutScore score_held_out(const NdfField& field) {
           1.0 - static_cast<double>(inside) / static_cast<double>(total)};
 }
 
-// Thresholds below the measured held-out numbers (docs/neural.md) with a margin for the 5-mug sample.
-TEST(NdfShippedModel, FrozenTrunkModelPredictsOccupancyOfHeldOutMugs) {
-  const auto path = kModels / "ndf_mug_small.safetensors";
+// A shipped model's file, its widths, and its held-out score (printed): thresholds below the measured numbers
+// (docs/neural.md) with a margin for the 5-mug sample; `margin` over answering "outside" everywhere.
+void expect_model_scores(const char* file, int encoder_hidden, int latent_dim, double min_accuracy, double min_iou,
+                         double margin) {
+  const auto path = kModels / file;
   ASSERT_TRUE(std::filesystem::exists(path)) << path << " is missing (tools/train_ndf.py, docs/neural.md)";
   const NdfField field = NdfField::load(path);
-  EXPECT_EQ(field.network().weights().latent_dim, 32);
+  EXPECT_EQ(field.network().weights().encoder_hidden, encoder_hidden);
+  EXPECT_EQ(field.network().weights().latent_dim, latent_dim);
   const HeldOutScore s = score_held_out(field);
-  std::printf("[frozen-trunk model] 5 held-out mugs: accuracy %.4f, IoU %.4f (all-outside baseline %.4f)\n",
-              s.accuracy, s.iou, s.all_outside);
-  EXPECT_GT(s.accuracy, 0.83);  // measured 0.857 on these 5 mugs, 0.867 on the 50 held-out test mugs
-  EXPECT_GT(s.iou, 0.35);       // measured 0.425 here, 0.474 on the 50 test mugs
-  EXPECT_GT(s.accuracy, s.all_outside + 0.02);  // better than answering "outside" everywhere
+  std::printf("[%s] 5 held-out mugs: accuracy %.4f, IoU %.4f (all-outside baseline %.4f)\n", file, s.accuracy, s.iou,
+              s.all_outside);
+  EXPECT_GT(s.accuracy, min_accuracy);
+  EXPECT_GT(s.iou, min_iou);
+  EXPECT_GT(s.accuracy, s.all_outside + margin);
+}
+
+TEST(NdfShippedModel, FrozenTrunkModelPredictsOccupancyOfHeldOutMugs) {
+  // measured 0.857 / IoU 0.425 on these 5 mugs, 0.867 / 0.474 on the 50 held-out test mugs
+  expect_model_scores("ndf_mug_small.safetensors", 128, 32, 0.83, 0.35, 0.02);
 }
 
 TEST(NdfShippedModel, EndToEndModelPredictsOccupancyOfHeldOutMugs) {
-  const auto path = kModels / "ndf_mug_e2e.safetensors";
-  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is missing (tools/train_ndf.py train-e2e, docs/neural.md)";
-  const NdfField field = NdfField::load(path);
-  EXPECT_EQ(field.network().weights().encoder_hidden, 64);
-  EXPECT_EQ(field.network().weights().latent_dim, 64);
-  const HeldOutScore s = score_held_out(field);
-  std::printf("[end-to-end model] 5 held-out mugs: accuracy %.4f, IoU %.4f (all-outside baseline %.4f)\n",
-              s.accuracy, s.iou, s.all_outside);
-  EXPECT_GT(s.accuracy, 0.91);  // measured 0.934 on these 5 mugs, 0.929 on the 50 held-out test mugs
-  EXPECT_GT(s.iou, 0.62);       // measured 0.700 here, 0.683 on the 50 test mugs
-  EXPECT_GT(s.accuracy, s.all_outside + 0.05);
+  // measured 0.934 / IoU 0.700 on these 5 mugs, 0.929 / 0.683 on the 50 held-out test mugs
+  expect_model_scores("ndf_mug_e2e.safetensors", 64, 64, 0.91, 0.62, 0.05);
 }
 
 // The training distribution's settings: a random camera subset, drawn noise, a filled sparse cloud; the defaults
@@ -108,6 +107,7 @@ TEST(MugOccupancySample, WiderSettingsDrawCamerasNoiseAndFillSparseClouds) {
   wide.allow_fewer_points = false;
   wide.cloud_points = 5000;
   EXPECT_THROW(world::make_mug_occupancy_sample(300000, wide), InvalidArgument);
+  wide.cloud_points = 1000;  // valid again, so that only min_cameras is wrong
   wide.min_cameras = 0;
   EXPECT_THROW(world::make_mug_occupancy_sample(300000, wide), InvalidArgument);
 }

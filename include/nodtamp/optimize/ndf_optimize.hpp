@@ -108,8 +108,8 @@ struct OptimizeSettings {
   bool use_local_feature_weights = false;
   double step_tolerance = 1e-6;   // converged when |xi| (m and rad) falls below this (1 um, 1 urad)
   // The longest step one iteration may take (the whole tangent is shortened, its direction kept): where the
-  // features are flat in some direction (a learned field far from the surface) the damped Gauss-Newton step can be
-  // metres to 1e11 m long, and the field then refuses the queries. Far above any step of a converging run.
+  // features are flat in some direction (a learned field far from the surface) one damped Gauss-Newton step once put
+  // the queries 2e11 m away, and the field refused them. Far above any step of a converging run.
   double max_step_translation = 0.2;  // m
   double max_step_rotation = 1.0;     // rad
   double cost_tolerance = 1e-10;  // ... or the relative cost decrease does

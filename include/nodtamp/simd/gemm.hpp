@@ -22,13 +22,14 @@ using Float8 = float __attribute__((vector_size(32)));
 
 /// C[0:16, 0:N] (+)= A[0:16, 0:k] B[0:k, 0:N] (column-major, leading dimensions lda, ldb, ldc), N = 6 or 4:
 /// 2N accumulators, two A vectors and one broadcast stay in the 16 ymm registers. Six columns keep twelve FMAs in
-/// flight, enough to cover the FMA latency on both ports (four columns left the kernel at ~45% of peak).
+/// flight, enough to cover the FMA latency on both ports (the encoder's block products at -O2, before the unroll
+/// pragma: 185 -> 146 ms against 16 x 4, one scratch run each).
 template <bool Accumulate, int N>
 __attribute__((target("avx2,fma"), always_inline)) inline void gemm_tile_16xn(const float* a, Eigen::Index lda,
                                                                               const float* b, Eigen::Index ldb, float* c,
                                                                               Eigen::Index ldc, Eigen::Index k) {
-  // The j loops are unrolled by hand's order: at -O2 (RelWithDebInfo, distribution builds) GCC 12 keeps them rolled
-  // and acc in memory, which made the kernel 2.8x slower than at -O3.
+  // The j loops are unrolled by pragma: at -O2 (RelWithDebInfo, distribution builds) GCC 12 kept them rolled and acc
+  // in memory, which made the kernel 2.8x slower than at -O3.
   Float8 acc[2][N] = {};
   if constexpr (Accumulate)
 #pragma GCC unroll 6

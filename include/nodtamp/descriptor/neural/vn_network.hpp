@@ -324,22 +324,21 @@ inline MatrixXf vn_resnet_block(const VnResnetBlockWeights& w, const MatrixXf& x
 /// are products with 3 columns, not 3N (a quarter of the encoder's multiply-adds at every width).
 inline MatrixXf vn_resnet_block_pooled(const VnResnetBlockWeights& w, const MatrixXf& net, const MatrixXf& pooled) {
   const Eigen::Index c = net.rows(), columns = net.cols();
-  const auto repeat = [&](MatrixXf& m, Eigen::Index row, const MatrixXf& per_point) {
-    for (Eigen::Index l = 0; l < columns; l += 3) m.block(row, l, per_point.rows(), 3) += per_point;
+  const auto add_per_point = [&](MatrixXf& m, const MatrixXf& per_point) {  // m(:, 3l..3l+2) += per_point
+    for (Eigen::Index l = 0; l < columns; l += 3) m.middleCols(l, 3) += per_point;
   };
   MatrixXf x(2 * c, columns);
   x.topRows(c) = net;
-  x.bottomRows(c).setZero();
-  repeat(x, c, pooled);
+  for (Eigen::Index l = 0; l < columns; l += 3) x.block(c, l, c, 3) = pooled;
   MatrixXf direction(2 * c, columns);
   simd::gemm(direction, w.actvn_0_dir.leftCols(c), net);
-  repeat(direction, 0, w.actvn_0_dir.rightCols(c) * pooled);
+  add_per_point(direction, w.actvn_0_dir.rightCols(c) * pooled);
   const MatrixXf a = vn_leaky_relu(x, direction);
   const MatrixXf h = product(w.fc_0, a);
   const MatrixXf b = vn_leaky_relu(h, product(w.actvn_1_dir, h));
   MatrixXf out(c, columns);
   simd::gemm(out, w.shortcut.leftCols(c), net);
-  repeat(out, 0, w.shortcut.rightCols(c) * pooled);
+  add_per_point(out, w.shortcut.rightCols(c) * pooled);
   simd::gemm_add(out, w.fc_1, b);
   return out;
 }
