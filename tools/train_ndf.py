@@ -394,6 +394,10 @@ def train_end_to_end(args):
     pts, seen, qs, occ = load_clouds(args.train)
     test = load_data(args.test)
     model = VNNOccNet(args.latent, args.encoder_hidden)
+    if args.init:
+        initial, _ = load_model(args.init)
+        model.load_state_dict(initial.state_dict())
+        print(f"weights from {args.init}", flush=True)
     head = ("encoder.actvn_c", "encoder.fc_c", "decoder.")
     trained = [p for n, p in model.named_parameters() if args.train_trunk or n.startswith(head)]
     opt = torch.optim.Adam(trained, lr=args.lr)
@@ -415,7 +419,7 @@ def train_end_to_end(args):
             torch.set_rng_state(ck["torch_rng"])
             start, spent = ck["step"], ck["seconds"]
             print(f"resumed at step {start} ({spent:.0f}s of training so far)", flush=True)
-    if start == 0 and args.rescale_trunk:
+    if start == 0 and args.rescale_trunk and not args.init:
         print(f"trunk rescaled at init (gain {rescale_trunk(model, pts):.3g})", flush=True)
 
     def save_checkpoint(step, seconds):
@@ -463,7 +467,7 @@ def train_end_to_end(args):
                                  "encoder_hidden": args.encoder_hidden, "steps": args.steps, "batch": args.batch,
                                  "cloud_points": f"{args.points_min}..{args.points_max}", "queries": args.queries,
                                  "lr": args.lr, "seed": args.seed, "train": args.train, "test": args.test,
-                                 "encoder_trunk": "trained end to end",
+                                 "encoder_trunk": "trained end to end", "init": args.init or "seeded",
                                  "heldout_accuracy": f"{m['accuracy']:.4f}", "heldout_iou": f"{m['iou']:.4f}",
                                  "train_seconds": f"{spent + time.time() - t0:.0f}"})
 
@@ -471,7 +475,7 @@ def train_end_to_end(args):
 def settings_of(args):
     """What a checkpoint must agree on to be resumed (not the time limit or the logging)."""
     return {k: getattr(args, k) for k in ("train", "latent", "encoder_hidden", "steps", "batch", "queries",
-                                          "points_min", "points_max", "lr", "clip", "rescale_trunk", "train_trunk", "seed")}
+                                          "points_min", "points_max", "lr", "clip", "rescale_trunk", "train_trunk", "seed", "init")}
 
 
 def evaluate(args):
@@ -528,6 +532,7 @@ def main():
     t2.add_argument("--train-trunk", type=int, default=1, help="0: only the head (actvn_c, fc_c, decoder) trains")
     t2.add_argument("--rescale-trunk", type=int, default=1, help="1: block_4 scaled at init so the trunk pools to O(1)")
     t2.add_argument("--seed", type=int, default=0)
+    t2.add_argument("--init", default="", help="start from this model's weights (a new optimizer and schedule)")
     t2.add_argument("--log-every", type=int, default=50)
     t2.add_argument("--eval-every", type=int, default=1000)
     t2.add_argument("--eval-shapes", type=int, default=20)

@@ -309,6 +309,7 @@ int run(const Options& o, const Field& field) {
     settings.policy.simulation.noise_overlap_sigmas = o.overlap_sigmas;
     settings.policy.simulation.check_skill_collisions = o.skill_collisions;
     settings.policy.observed.scene.certify_motions = o.certified_motions;
+    if (o.field == "neural") policy::use_learned_field_settings(settings.policy);
     settings.planning_fingers = o.planning_fingers;
     if (o.deterministic) eval::use_iteration_limits_only(settings);
 #if NODTAMP_WITH_MUJOCO

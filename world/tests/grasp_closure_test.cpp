@@ -60,6 +60,29 @@ TEST(GraspClosure, AHandleBetweenThePadsClosesAndOneBesideThemDoesNot) {
   EXPECT_FALSE(policy::centred_grasp(near_tube, beyond).has_value());
 }
 
+TEST(GraspClosure, AnOffCentreHandleIsCentredWhereTheMovedPadsCloseOnIt) {
+  const se3::Pose world_T_tool = some_pose();
+  // 25 mm off along the closing direction, between the open pads: the hand is moved onto the tube.
+  const descriptor::Points beside = tube(world_T_tool, 0.025);
+  ASSERT_FALSE(policy::grasp_closure(beside, world_T_tool).closes);
+  const auto moved = policy::centred_grasp(beside, world_T_tool);
+  ASSERT_TRUE(moved.has_value());
+  EXPECT_NEAR((se3::inverse(world_T_tool) * moved->translation() - Eigen::Vector3d(0.0, 0.025, 0.0)).norm(), 0.0, 1e-3);
+  EXPECT_NEAR(policy::grasp_closure(beside, *moved).offset, 0.0, 1e-3);
+  policy::GraspClosureSettings as_it_is;
+  as_it_is.recentre_off_centre = false;
+  EXPECT_FALSE(policy::centred_grasp(beside, world_T_tool, as_it_is).has_value());
+  // The moved pose is checked again: a wall 45 mm beyond the tube, clear of the pads and fingers where the hand is,
+  // lies in the left finger's path once the hand is centred on the tube.
+  const descriptor::Points wall = tube(world_T_tool, 0.07, 0.002);
+  descriptor::Points both(3, beside.cols() + wall.cols());
+  both << beside, wall;
+  EXPECT_EQ(policy::grasp_closure(both, world_T_tool).keep_clear_points, 0);
+  EXPECT_FALSE(policy::centred_grasp(both, world_T_tool).has_value());
+  // Too few points between the pads is no handle: nothing to centre on.
+  EXPECT_FALSE(policy::centred_grasp(descriptor::Points(beside.leftCols(1)), world_T_tool).has_value());
+}
+
 TEST(GraspClosure, PointsInAFingersPathRejectTheGrasp) {
   // A handle between the pads, and a wall 45 mm to its side, parallel to it: where the open left finger descends.
   const se3::Pose world_T_tool = some_pose();
@@ -258,6 +281,35 @@ TEST(ContactStarts, FindTheDemonstratedPlaceOnTheDemonstrationsOwnObjectTurned) 
   EXPECT_THROW(policy::demonstrated_contact_starts(any, any.object_cloud, bad), InvalidArgument);
   EXPECT_THROW(policy::demonstrated_contact_starts(any, descriptor::Points(3, 3), policy::ContactStartSettings{}),
                InvalidArgument);
+}
+
+TEST(DemonstratedBearing, TurnsAGraspToFaceTheObjectsAxisAsDemonstrated) {
+  // The demonstration's own object turned about the vertical: the demonstrated frame moved with it keeps its pose;
+  // the same frame turned 35 degrees about the vertical through its origin is turned back; its origin is kept.
+  const auto skills = world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {});
+  int checked = 0;
+  for (const auto& skill : skills) {
+    if (!skill.grasps()) continue;
+    const se3::Pose demo_frame = skill.world_T_object_demo * skill.object_T_frame[policy::anchor_index(skill)];
+    for (double turn : {0.0, 1.0, -2.5}) {
+      const se3::Pose world_T_turned =
+          se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0.1, -0.2, 0.0)) *
+          skill.world_T_object_demo;
+      descriptor::Points cloud = world_T_turned.linear() * skill.object_cloud;
+      cloud.colwise() += world_T_turned.translation();
+      const policy::DemonstratedBearing bearing(skill, cloud);
+      const se3::Pose expected = world_T_turned * se3::inverse(skill.world_T_object_demo) * demo_frame;
+      EXPECT_LT(se3::distance(bearing(expected), expected).rotation, 1e-9) << skill.name << " turned " << turn;
+      const se3::Pose wrong_yaw = se3::make_pose(
+          Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix() * expected.linear(), expected.translation());
+      const se3::Pose corrected = bearing(wrong_yaw);
+      EXPECT_LT(se3::distance(corrected, expected).rotation, 1e-9) << skill.name << " turned " << turn;
+      EXPECT_LT((corrected.translation() - expected.translation()).norm(), 1e-12);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 6);  // the rim grasp and the handle grasp, three turns each
+  EXPECT_THROW(policy::DemonstratedBearing(skills.front(), descriptor::Points(3, 3)), InvalidArgument);
 }
 
 TEST(GraspObstruction, FingersInTheTableOrAFixturesPointsObstructTheGrasp) {

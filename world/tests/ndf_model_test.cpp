@@ -5,7 +5,9 @@
 // the C++ inference.
 #include "ndf_test_support.hpp"
 
+#include <nodtamp/policy/nodtamp_policy.hpp>
 #include <nodtamp/world/mug_occupancy_data.hpp>
+#include <nodtamp/world/run_policy.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -71,6 +73,36 @@ TEST(NdfShippedModel, EndToEndModelPredictsOccupancyOfHeldOutMugs) {
 
 // The training distribution's settings: a random camera subset, drawn noise, a filled sparse cloud; the defaults
 // stay the test family seen by all four cameras at the fixed noise.
+// The shipped model in the planner, on MugInsertion's handle grasp of mugs never trained on (mug set 1): its
+// optimum sits 1-3 cm beside the handle tube, and the closure check's candidates centred on the tube cost 2-50x more.
+// With the training-free field's ranking (within 2x of the best optimum) every one is dropped and the fingers close
+// beside the handle; policy::use_learned_field_settings ranks them (6 of 8 missed and 0 of 8 when measured).
+TEST(NdfShippedModel, LearnedFieldSettingsCloseHandleGraspsOnTheHandle) {
+  const NdfField field = NdfField::load(kModels / "ndf_mug_e2e.safetensors");
+  const world::ObservationSettings observation;
+  const auto library = policy::make_feature_library(
+      field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", observation));
+  int missed_default = 0, missed_learned = 0;
+  for (std::uint64_t seed = 1000; seed < 1008; ++seed) {
+    world::TaskSettings task_settings;
+    task_settings.mug_set = 1;
+    const world::Task task = world::make_task(world::TaskKind::kMugInsertion, seed, task_settings);
+    for (const bool learned : {false, true}) {
+      world::TrialSettings settings;
+      settings.observation = observation;
+      settings.observation.seed = seed;
+      settings.policy.seed = seed;
+      if (learned) policy::use_learned_field_settings(settings.policy);
+      const auto trial = world::run_trial(task, field, library, settings);
+      (learned ? missed_learned : missed_default) += trial.failure_kind == "missed grasp";
+    }
+  }
+  std::printf("missed handle grasps of 8: %d with the default settings, %d with the learned field's\n", missed_default,
+              missed_learned);
+  EXPECT_GE(missed_default, 4);
+  EXPECT_LE(missed_learned, 2);
+}
+
 TEST(MugOccupancySample, WiderSettingsDrawCamerasNoiseAndFillSparseClouds) {
   const auto plain = world::make_mug_occupancy_sample(200000);
   EXPECT_EQ(plain.cameras, 4);

@@ -82,6 +82,71 @@ inline double lowest_height(const descriptor::Points& cloud, double fraction = 0
   return z[k];
 }
 
+namespace detail_adapt {
+
+/// An upright object's cloud as a cylinder: the vertical axis through the centroid, the bottom, the height and the
+/// median radial distance of the points.
+struct Cylinder {
+  Eigen::Vector2d axis;
+  double bottom = 0.0, height = 0.0, radius = 0.0;
+};
+
+inline Cylinder upright_cylinder(const descriptor::Points& cloud) {
+  Cylinder c;
+  c.axis = cloud.topRows<2>().rowwise().mean();
+  c.bottom = cloud.row(2).minCoeff();
+  c.height = std::max(cloud.row(2).maxCoeff() - c.bottom, 1e-3);
+  std::vector<double> r(static_cast<std::size_t>(cloud.cols()));
+  for (Eigen::Index i = 0; i < cloud.cols(); ++i) r[static_cast<std::size_t>(i)] = (cloud.col(i).head<2>() - c.axis).norm();
+  std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+  c.radius = std::max(r[r.size() / 2], 1e-3);
+  return c;
+}
+
+/// The demonstration's object cloud in the world frame of the demonstration.
+inline descriptor::Points demonstrated_cloud(const skills::Skill& skill) {
+  descriptor::Points cloud = skill.world_T_object_demo.linear() * skill.object_cloud;
+  cloud.colwise() += skill.world_T_object_demo.translation();
+  return cloud;
+}
+
+}  // namespace detail_adapt
+
+/// The anchor frame's turn about an upright object's vertical axis, as demonstrated: a pose of frame f keeps its
+/// origin and takes the demonstrated rotation turned about the vertical by the bearing of that origin about the
+/// object's axis, R = Rz(bearing - bearing_demo) R_demo (how demonstrated_contact_starts orients its starts). Why: a
+/// learned field places handle grasps on the handle turned 30-40 degrees about the vertical, a turn its features
+/// barely tell apart, and the held mug then swings into the cabinet (docs/neural.md); the demonstration says how the
+/// hand faced the object's axis. Thread safety: const calls are safe from several threads.
+class DemonstratedBearing {
+ public:
+  /// Throws InvalidArgument on a cloud (or the skill's) with fewer than 8 points or a skill with no steps.
+  DemonstratedBearing(const skills::Skill& skill, const descriptor::Points& object_cloud) {
+    if (skill.size() == 0) detail::fail("DemonstratedBearing: the skill has no steps");
+    if (object_cloud.cols() < 8 || skill.object_cloud.cols() < 8)
+      detail::fail("DemonstratedBearing: a cloud has fewer than 8 points");
+    const se3::Pose world_T_frame_demo = skill.world_T_object_demo * skill.object_T_frame[anchor_index(skill)];
+    const Eigen::Vector2d radial_demo =
+        world_T_frame_demo.translation().head<2>() - detail_adapt::upright_cylinder(detail_adapt::demonstrated_cloud(skill)).axis;
+    bearing_demo_ = std::atan2(radial_demo.y(), radial_demo.x());
+    world_R_frame_demo_ = world_T_frame_demo.linear();
+    axis_ = detail_adapt::upright_cylinder(object_cloud).axis;
+  }
+  /// The pose with the demonstrated turn; unchanged when its origin lies within 1 mm of the axis (no bearing).
+  se3::Pose operator()(const se3::Pose& world_T_frame) const {
+    const Eigen::Vector2d radial = world_T_frame.translation().head<2>() - axis_;
+    if (radial.norm() < 1e-3) return world_T_frame;
+    const double turn = std::atan2(radial.y(), radial.x()) - bearing_demo_;
+    return se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix() * world_R_frame_demo_,
+                          world_T_frame.translation());
+  }
+
+ private:
+  Eigen::Vector2d axis_ = Eigen::Vector2d::Zero();
+  double bearing_demo_ = 0.0;
+  Eigen::Matrix3d world_R_frame_demo_ = Eigen::Matrix3d::Identity();
+};
+
 /// Where on an upright object a skill's anchor frame sat in the demonstration, found again on a new object's cloud:
 /// the frame's origin in cylindrical coordinates about the object's vertical axis (through the cloud's centroid) -
 /// height above the bottom as a fraction of the object's height, radial distance as a multiple of the cloud's median
@@ -109,24 +174,8 @@ inline std::vector<se3::Pose> demonstrated_contact_starts(const skills::Skill& s
   if (settings.count == 0 || skill.size() == 0) return {};
   if (object_cloud.cols() < 8 || skill.object_cloud.cols() < 8)
     detail::fail("demonstrated_contact_starts: a cloud has fewer than 8 points");
-  struct Cylinder {
-    Eigen::Vector2d axis;
-    double bottom = 0.0, height = 0.0, radius = 0.0;
-  };
-  auto cylinder_of = [](const descriptor::Points& cloud) {
-    Cylinder c;
-    c.axis = cloud.topRows<2>().rowwise().mean();
-    c.bottom = cloud.row(2).minCoeff();
-    c.height = std::max(cloud.row(2).maxCoeff() - c.bottom, 1e-3);
-    std::vector<double> r(static_cast<std::size_t>(cloud.cols()));
-    for (Eigen::Index i = 0; i < cloud.cols(); ++i) r[static_cast<std::size_t>(i)] = (cloud.col(i).head<2>() - c.axis).norm();
-    std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
-    c.radius = std::max(r[r.size() / 2], 1e-3);
-    return c;
-  };
-  descriptor::Points demo_cloud = skill.world_T_object_demo.linear() * skill.object_cloud;
-  demo_cloud.colwise() += skill.world_T_object_demo.translation();
-  const Cylinder demo = cylinder_of(demo_cloud), now = cylinder_of(object_cloud);
+  using detail_adapt::upright_cylinder;
+  const detail_adapt::Cylinder demo = upright_cylinder(detail_adapt::demonstrated_cloud(skill)), now = upright_cylinder(object_cloud);
   const se3::Pose world_T_frame_demo = skill.world_T_object_demo * skill.object_T_frame[anchor_index(skill)];
   const Eigen::Vector3d f = world_T_frame_demo.translation();
   const Eigen::Vector2d radial_demo = f.head<2>() - demo.axis;
@@ -224,6 +273,10 @@ struct AdaptSettings {
   /// and anchor_optimum counts in that order. Empty: no test.
   std::function<std::optional<se3::Pose>(const se3::Pose&)> anchor_check;
   std::vector<Eigen::Vector3d> anchor_search_offsets = {Eigen::Vector3d::Zero()};
+  /// Upright objects: the policy turns every anchor_check candidate to the demonstrated bearing first
+  /// (DemonstratedBearing). Off for the training-free field, whose grasps face the handle as demonstrated; on with
+  /// use_learned_field_settings.
+  bool anchor_bearing_from_demonstration = false;
   /// Starts of the cold anchor step besides the random ones (optimize::OptimizeSettings::seed_starts): poses of
   /// frame f, e.g. demonstrated_contact_starts on the object's cloud, which the policy passes for grasps.
   std::vector<se3::Pose> anchor_seed_starts;

@@ -69,6 +69,10 @@ struct GraspClosureSettings {
   /// Move a passing pose by the offset, so that the fingers meet the span's middle. Off by default: a camera sees
   /// one side of a thin handle, and the visible span's middle sits off the tube's axis.
   bool centre = false;
+  /// A pose whose pads enclose min_points or more but off centre (|offset| > max_offset) is moved along tool y by
+  /// the offset and checked again there. The learned field places handle grasps 1-3 cm off along the closing
+  /// direction, across the thin tube, where its features barely change (docs/neural.md); the pads' span finds the tube.
+  bool recentre_off_centre = true;
   /// Where a grasp fails, or a better one may lie: translations of the contact pose on a grid in the tool frame,
   /// `step` apart, within `search_half_extent` (x and z: along a handle and along the approach; y is centred).
   double search_step = 0.01;
@@ -111,14 +115,21 @@ inline GraspClosure grasp_closure(const descriptor::Points& object_cloud, const 
   return out;
 }
 
-/// The contact pose to use instead of world_T_tool (moved along tool y by the closure's offset with `centre`), or
-/// nullopt when the pads would not close on the object.
+/// The contact pose to use instead of world_T_tool (moved along tool y by the closure's offset with `centre`, or
+/// when it is off centre with `recentre_off_centre` and closes once moved), or nullopt when the pads would not close
+/// on the object.
 inline std::optional<se3::Pose> centred_grasp(const descriptor::Points& object_cloud, const se3::Pose& world_T_tool,
                                               const GraspClosureSettings& settings = {}) {
   const GraspClosure closure = grasp_closure(object_cloud, world_T_tool, settings);
-  if (!closure.closes) return std::nullopt;
-  if (!settings.centre) return world_T_tool;
-  return world_T_tool * se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, closure.offset, 0.0));
+  const se3::Pose centred =
+      world_T_tool * se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, closure.offset, 0.0));
+  if (!closure.closes) {
+    const bool off_centre = closure.points >= settings.min_points && std::abs(closure.offset) > settings.max_offset;
+    if (!settings.recentre_off_centre || !off_centre) return std::nullopt;
+    if (!grasp_closure(object_cloud, centred, settings).closes) return std::nullopt;
+    return centred;
+  }
+  return settings.centre ? centred : world_T_tool;
 }
 
 /// What a grasp's fingers must keep clear of besides the object: the fixed obstacles near it. Movable objects are

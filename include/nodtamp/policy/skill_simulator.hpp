@@ -505,8 +505,10 @@ class SkillSimulator {
             const descriptor::Points& object_cloud = observation.clouds.at(slot.object);
             const GraspClosureSettings& closure = closure_;
             const GraspObstacles* keep_clear_of = observed.grasp_obstacles(slot.object);
-            adapt_settings.anchor_check = [&object_cloud, &closure, keep_clear_of](const se3::Pose& world_T_tool) {
-              std::optional<se3::Pose> grasp = centred_grasp(object_cloud, world_T_tool, closure);
+            std::optional<DemonstratedBearing> bearing;
+            if (adapt_.upright_objects && adapt_.anchor_bearing_from_demonstration) bearing.emplace(view, object_cloud);
+            adapt_settings.anchor_check = [&object_cloud, &closure, keep_clear_of, bearing](const se3::Pose& world_T_tool) {
+              std::optional<se3::Pose> grasp = centred_grasp(object_cloud, bearing ? (*bearing)(world_T_tool) : world_T_tool, closure);
               if (grasp && keep_clear_of && !grasp_obstruction(*keep_clear_of, *grasp, closure).clear()) grasp.reset();
               return grasp;
             };
