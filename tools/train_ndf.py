@@ -396,6 +396,10 @@ def train_end_to_end(args):
     model = VNNOccNet(args.latent, args.encoder_hidden)
     if args.init:
         initial, _ = load_model(args.init)
+        widths = (initial.encoder.fc_c.map_to_feat.weight.shape[0], initial.encoder.conv_pos.map_to_feat.weight.shape[0])
+        if widths != (args.latent, args.encoder_hidden):
+            sys.exit(f"train_ndf.py: --init {args.init} has latent {widths[0]} and encoder width {widths[1]}; "
+                     f"pass --latent {widths[0]} --encoder-hidden {widths[1]}")
         model.load_state_dict(initial.state_dict())
         print(f"weights from {args.init}", flush=True)
     head = ("encoder.actvn_c", "encoder.fc_c", "decoder.")
@@ -467,7 +471,7 @@ def train_end_to_end(args):
                                  "encoder_hidden": args.encoder_hidden, "steps": args.steps, "batch": args.batch,
                                  "cloud_points": f"{args.points_min}..{args.points_max}", "queries": args.queries,
                                  "lr": args.lr, "seed": args.seed, "train": args.train, "test": args.test,
-                                 "encoder_trunk": "trained end to end", "init": args.init or "seeded",
+                                 "encoder_trunk": "trained end to end", "init": args.init or f"random (seed {args.seed})",
                                  "heldout_accuracy": f"{m['accuracy']:.4f}", "heldout_iou": f"{m['iou']:.4f}",
                                  "train_seconds": f"{spent + time.time() - t0:.0f}"})
 

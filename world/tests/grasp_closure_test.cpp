@@ -309,6 +309,14 @@ TEST(DemonstratedBearing, TurnsAGraspToFaceTheObjectsAxisAsDemonstrated) {
     }
   }
   EXPECT_EQ(checked, 6);  // the rim grasp and the handle grasp, three turns each
+  // An origin on the object's axis has no bearing: the pose is kept.
+  const skills::Skill& skill = skills.front();
+  descriptor::Points demo_cloud = skill.world_T_object_demo.linear() * skill.object_cloud;
+  demo_cloud.colwise() += skill.world_T_object_demo.translation();
+  const policy::DemonstratedBearing bearing(skill, demo_cloud);
+  const se3::Pose on_axis = se3::make_pose(Eigen::AngleAxisd(0.9, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                                           Eigen::Vector3d(demo_cloud.row(0).mean(), demo_cloud.row(1).mean(), 0.05));
+  EXPECT_TRUE(bearing(on_axis).isApprox(on_axis, 0.0));
   EXPECT_THROW(policy::DemonstratedBearing(skills.front(), descriptor::Points(3, 3)), InvalidArgument);
 }
 

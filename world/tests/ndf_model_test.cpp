@@ -71,18 +71,17 @@ TEST(NdfShippedModel, EndToEndModelPredictsOccupancyOfHeldOutMugs) {
   expect_model_scores("ndf_mug_e2e.safetensors", 64, 64, 0.91, 0.62, 0.05);
 }
 
-// The training distribution's settings: a random camera subset, drawn noise, a filled sparse cloud; the defaults
-// stay the test family seen by all four cameras at the fixed noise.
 // The shipped model in the planner, on MugInsertion's handle grasp of mugs never trained on (mug set 1): its
-// optimum sits 1-3 cm beside the handle tube, and the closure check's candidates centred on the tube cost 2-50x more.
-// With the training-free field's ranking (within 2x of the best optimum) every one is dropped and the fingers close
-// beside the handle; policy::use_learned_field_settings ranks them (6 of 8 missed and 0 of 8 when measured).
+// optimum can sit 1-5 cm beside the handle tube, and the closure check's candidates centred on the tube cost 2-50x
+// more. Ranked within 2x of the best optimum (the training-free field's setting) they are dropped and the fingers
+// close beside the handle; policy::use_learned_field_settings ranks them within 100x and turns them to the
+// demonstrated bearing, and the insertion succeeds.
 TEST(NdfShippedModel, LearnedFieldSettingsCloseHandleGraspsOnTheHandle) {
   const NdfField field = NdfField::load(kModels / "ndf_mug_e2e.safetensors");
   const world::ObservationSettings observation;
   const auto library = policy::make_feature_library(
       field, world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", observation));
-  int missed_default = 0, missed_learned = 0;
+  int missed_default = 0, missed_learned = 0, succeeded_learned = 0;
   for (std::uint64_t seed = 1000; seed < 1008; ++seed) {
     world::TaskSettings task_settings;
     task_settings.mug_set = 1;
@@ -95,14 +94,18 @@ TEST(NdfShippedModel, LearnedFieldSettingsCloseHandleGraspsOnTheHandle) {
       if (learned) policy::use_learned_field_settings(settings.policy);
       const auto trial = world::run_trial(task, field, library, settings);
       (learned ? missed_learned : missed_default) += trial.failure_kind == "missed grasp";
+      if (learned) succeeded_learned += trial.success;
     }
   }
-  std::printf("missed handle grasps of 8: %d with the default settings, %d with the learned field's\n", missed_default,
-              missed_learned);
-  EXPECT_GE(missed_default, 4);
+  std::printf("of 8: missed handle grasps %d with the default settings, %d with the learned field's (%d succeeded)\n",
+              missed_default, missed_learned, succeeded_learned);
   EXPECT_LE(missed_learned, 2);
+  EXPECT_GE(missed_default - missed_learned, 3);
+  EXPECT_GE(succeeded_learned, 5);
 }
 
+// The training distribution's settings: a random camera subset, drawn noise, a filled sparse cloud; the defaults
+// stay the test family seen by all four cameras at the fixed noise.
 TEST(MugOccupancySample, WiderSettingsDrawCamerasNoiseAndFillSparseClouds) {
   const auto plain = world::make_mug_occupancy_sample(200000);
   EXPECT_EQ(plain.cameras, 4);

@@ -114,10 +114,10 @@ inline descriptor::Points demonstrated_cloud(const skills::Skill& skill) {
 
 /// The anchor frame's turn about an upright object's vertical axis, as demonstrated: a pose of frame f keeps its
 /// origin and takes the demonstrated rotation turned about the vertical by the bearing of that origin about the
-/// object's axis, R = Rz(bearing - bearing_demo) R_demo (how demonstrated_contact_starts orients its starts). Why: a
-/// learned field places handle grasps on the handle turned 30-40 degrees about the vertical, a turn its features
-/// barely tell apart, and the held mug then swings into the cabinet (docs/neural.md); the demonstration says how the
-/// hand faced the object's axis. Thread safety: const calls are safe from several threads.
+/// object's axis, R = Rz(bearing - bearing_demo) R_demo (as demonstrated_contact_starts orients its starts). Why: a
+/// learned field can turn a handle grasp 30-40 degrees about the vertical, a turn its features barely tell apart,
+/// and the held mug then swings into the cabinet (docs/neural.md); the demonstration says how the hand faced the
+/// object's axis. Thread safety: const calls are safe from several threads.
 class DemonstratedBearing {
  public:
   /// Throws InvalidArgument on a cloud (or the skill's) with fewer than 8 points or a skill with no steps.
@@ -128,14 +128,18 @@ class DemonstratedBearing {
     const se3::Pose world_T_frame_demo = skill.world_T_object_demo * skill.object_T_frame[anchor_index(skill)];
     const Eigen::Vector2d radial_demo =
         world_T_frame_demo.translation().head<2>() - detail_adapt::upright_cylinder(detail_adapt::demonstrated_cloud(skill)).axis;
+    has_bearing_ = radial_demo.norm() >= kMinBearingRadius;  // a frame on the demonstrated axis has none
     bearing_demo_ = std::atan2(radial_demo.y(), radial_demo.x());
     world_R_frame_demo_ = world_T_frame_demo.linear();
     axis_ = detail_adapt::upright_cylinder(object_cloud).axis;
   }
-  /// The pose with the demonstrated turn; unchanged when its origin lies within 1 mm of the axis (no bearing).
+  /// Origins this close to the axis (m) have no bearing.
+  static constexpr double kMinBearingRadius = 1e-3;
+  /// The pose with the demonstrated turn; unchanged when its origin (or the demonstrated one) lies within
+  /// kMinBearingRadius of the axis, or is not finite.
   se3::Pose operator()(const se3::Pose& world_T_frame) const {
     const Eigen::Vector2d radial = world_T_frame.translation().head<2>() - axis_;
-    if (radial.norm() < 1e-3) return world_T_frame;
+    if (!has_bearing_ || !(radial.norm() >= kMinBearingRadius)) return world_T_frame;
     const double turn = std::atan2(radial.y(), radial.x()) - bearing_demo_;
     return se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix() * world_R_frame_demo_,
                           world_T_frame.translation());
@@ -143,6 +147,7 @@ class DemonstratedBearing {
 
  private:
   Eigen::Vector2d axis_ = Eigen::Vector2d::Zero();
+  bool has_bearing_ = false;
   double bearing_demo_ = 0.0;
   Eigen::Matrix3d world_R_frame_demo_ = Eigen::Matrix3d::Identity();
 };

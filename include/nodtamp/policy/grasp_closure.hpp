@@ -70,8 +70,9 @@ struct GraspClosureSettings {
   /// one side of a thin handle, and the visible span's middle sits off the tube's axis.
   bool centre = false;
   /// A pose whose pads enclose min_points or more but off centre (|offset| > max_offset) is moved along tool y by
-  /// the offset and checked again there. The learned field places handle grasps 1-3 cm off along the closing
-  /// direction, across the thin tube, where its features barely change (docs/neural.md); the pads' span finds the tube.
+  /// the offset and checked again there. A learned field can place a handle grasp 1-5 cm off along the closing
+  /// direction, across the thin tube, where its features barely change (docs/neural.md); the pads' span (+-4 cm)
+  /// finds the tube. The moved pose sits on the visible span's middle, up to the tube's radius off its axis.
   bool recentre_off_centre = true;
   /// Where a grasp fails, or a better one may lie: translations of the contact pose on a grid in the tool frame,
   /// `step` apart, within `search_half_extent` (x and z: along a handle and along the approach; y is centred).
@@ -126,8 +127,10 @@ inline std::optional<se3::Pose> centred_grasp(const descriptor::Points& object_c
   if (!closure.closes) {
     const bool off_centre = closure.points >= settings.min_points && std::abs(closure.offset) > settings.max_offset;
     if (!settings.recentre_off_centre || !off_centre) return std::nullopt;
-    if (!grasp_closure(object_cloud, centred, settings).closes) return std::nullopt;
-    return centred;
+    const GraspClosure moved = grasp_closure(object_cloud, centred, settings);
+    if (!moved.closes) return std::nullopt;
+    return settings.centre ? centred * se3::make_pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, moved.offset, 0.0))
+                           : centred;
   }
   return settings.centre ? centred : world_T_tool;
 }

@@ -52,9 +52,10 @@ struct PolicySettings {
 
 /// Tunes `s` for a learned descriptor field (descriptor::neural::NdfField): a grasp candidate that passes the closure
 /// check is ranked when its matching cost is within 100x of the best optimum's (AdaptSettings::
-/// alternative_max_cost_ratio; 2 for the training-free field). A learned field's handle-grasp optimum can sit 1-3 cm
+/// alternative_max_cost_ratio; 2 for the training-free field). A learned field's handle-grasp optimum can sit 1-5 cm
 /// beside the 5 mm handle tube across the closing direction, and the candidates the closure check centres on the tube
-/// cost 2-50x more there (docs/neural.md); at 2x every one was dropped and the fingers closed beside the handle.
+/// cost 2-50x more (docs/neural.md): within 2x, the closure check would drop them and the fingers close beside the
+/// handle.
 /// The same field turns its handle grasps 30-40 degrees about the vertical, and the held mug swings into the cabinet:
 /// candidates take the demonstrated bearing (AdaptSettings::anchor_bearing_from_demonstration).
 inline void use_learned_field_settings(PolicySettings& s) {

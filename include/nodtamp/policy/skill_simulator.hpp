@@ -506,9 +506,18 @@ class SkillSimulator {
             const GraspClosureSettings& closure = closure_;
             const GraspObstacles* keep_clear_of = observed.grasp_obstacles(slot.object);
             std::optional<DemonstratedBearing> bearing;
-            if (adapt_.upright_objects && adapt_.anchor_bearing_from_demonstration) bearing.emplace(view, object_cloud);
+            if (adapt_.upright_objects && adapt_.anchor_bearing_from_demonstration && object_cloud.cols() >= 8 &&
+                view.object_cloud.cols() >= 8)
+              bearing.emplace(view, object_cloud);
             adapt_settings.anchor_check = [&object_cloud, &closure, keep_clear_of, bearing](const se3::Pose& world_T_tool) {
-              std::optional<se3::Pose> grasp = centred_grasp(object_cloud, bearing ? (*bearing)(world_T_tool) : world_T_tool, closure);
+              const se3::Pose turned = bearing ? (*bearing)(world_T_tool) : world_T_tool;
+              std::optional<se3::Pose> grasp = centred_grasp(object_cloud, turned, closure);
+              // Moved across onto the tube: its bearing changed with its origin.
+              if (grasp && bearing && (grasp->translation() - turned.translation()).norm() > 1e-9) {
+                const se3::Pose turned_again = (*bearing)(*grasp);
+                grasp = grasp_closure(object_cloud, turned_again, closure).closes ? std::optional<se3::Pose>(turned_again)
+                                                                                  : std::nullopt;
+              }
               if (grasp && keep_clear_of && !grasp_obstruction(*keep_clear_of, *grasp, closure).clear()) grasp.reset();
               return grasp;
             };
