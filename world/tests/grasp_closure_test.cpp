@@ -244,6 +244,12 @@ TEST(ContactStarts, HandleGraspsLandOnTheHandle) {
   EXPECT_GT(off_handle_random, off_handle_aimed) << "these seeds include mugs where random starts miss the handle";
 }
 
+/// The demonstration's object pose turned about the vertical by `turn` (rad) and moved on the table.
+se3::Pose turned_demonstration(const skills::Skill& skill, double turn) {
+  return se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0.1, -0.2, 0.0)) *
+         skill.world_T_object_demo;
+}
+
 TEST(ContactStarts, FindTheDemonstratedPlaceOnTheDemonstrationsOwnObjectTurned) {
   // On the demonstration's own cloud the best-matching point is where the demonstration touched; turning the object
   // about its vertical axis turns the starts with it.
@@ -253,11 +259,8 @@ TEST(ContactStarts, FindTheDemonstratedPlaceOnTheDemonstrationsOwnObjectTurned) 
     const std::size_t t = policy::anchor_index(skill);
     const se3::Pose demo_frame = skill.world_T_object_demo * skill.object_T_frame[t];
     for (double turn : {0.0, 1.0, -2.5}) {
-      const se3::Pose world_T_turned =
-          se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0.1, -0.2, 0.0)) *
-          skill.world_T_object_demo;
-      descriptor::Points cloud = world_T_turned.linear() * skill.object_cloud;
-      cloud.colwise() += world_T_turned.translation();
+      const se3::Pose world_T_turned = turned_demonstration(skill, turn);
+      const descriptor::Points cloud = descriptor::place_points(world_T_turned, skill.object_cloud);
       const auto starts = policy::demonstrated_contact_starts(skill, cloud);
       ASSERT_EQ(starts.size(), 8u);
       const se3::Pose expected = world_T_turned * se3::inverse(skill.world_T_object_demo) * demo_frame;
@@ -285,18 +288,15 @@ TEST(ContactStarts, FindTheDemonstratedPlaceOnTheDemonstrationsOwnObjectTurned) 
 
 TEST(DemonstratedBearing, TurnsAGraspToFaceTheObjectsAxisAsDemonstrated) {
   // The demonstration's own object turned about the vertical: the demonstrated frame moved with it keeps its pose;
-  // the same frame turned 35 degrees about the vertical through its origin is turned back; its origin is kept.
+  // the same frame turned 0.6 rad about the vertical through its origin is turned back; its origin is kept.
   const auto skills = world::skills_from_demonstrations(std::string(NODTAMP_SOURCE_DATA_DIR) + "/demos", {});
   int checked = 0;
   for (const auto& skill : skills) {
     if (!skill.grasps()) continue;
     const se3::Pose demo_frame = skill.world_T_object_demo * skill.object_T_frame[policy::anchor_index(skill)];
     for (double turn : {0.0, 1.0, -2.5}) {
-      const se3::Pose world_T_turned =
-          se3::make_pose(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0.1, -0.2, 0.0)) *
-          skill.world_T_object_demo;
-      descriptor::Points cloud = world_T_turned.linear() * skill.object_cloud;
-      cloud.colwise() += world_T_turned.translation();
+      const se3::Pose world_T_turned = turned_demonstration(skill, turn);
+      const descriptor::Points cloud = descriptor::place_points(world_T_turned, skill.object_cloud);
       const policy::DemonstratedBearing bearing(skill, cloud);
       const se3::Pose expected = world_T_turned * se3::inverse(skill.world_T_object_demo) * demo_frame;
       EXPECT_LT(se3::distance(bearing(expected), expected).rotation, 1e-9) << skill.name << " turned " << turn;
@@ -311,8 +311,7 @@ TEST(DemonstratedBearing, TurnsAGraspToFaceTheObjectsAxisAsDemonstrated) {
   EXPECT_EQ(checked, 6);  // the rim grasp and the handle grasp, three turns each
   // An origin on the object's axis has no bearing: the pose is kept.
   const skills::Skill& skill = skills.front();
-  descriptor::Points demo_cloud = skill.world_T_object_demo.linear() * skill.object_cloud;
-  demo_cloud.colwise() += skill.world_T_object_demo.translation();
+  const descriptor::Points demo_cloud = descriptor::place_points(skill.world_T_object_demo, skill.object_cloud);
   const policy::DemonstratedBearing bearing(skill, demo_cloud);
   const se3::Pose on_axis = se3::make_pose(Eigen::AngleAxisd(0.9, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
                                            Eigen::Vector3d(demo_cloud.row(0).mean(), demo_cloud.row(1).mean(), 0.05));

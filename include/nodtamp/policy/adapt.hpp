@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "nodtamp/descriptor/descriptor_field.hpp"
+#include "nodtamp/descriptor/query_points.hpp"
 #include "nodtamp/optimize/ndf_optimize.hpp"
 #include "nodtamp/skills/skill.hpp"
 
@@ -105,9 +106,7 @@ inline Cylinder upright_cylinder(const descriptor::Points& cloud) {
 
 /// The demonstration's object cloud in the world frame of the demonstration.
 inline descriptor::Points demonstrated_cloud(const skills::Skill& skill) {
-  descriptor::Points cloud = skill.world_T_object_demo.linear() * skill.object_cloud;
-  cloud.colwise() += skill.world_T_object_demo.translation();
-  return cloud;
+  return descriptor::place_points(skill.world_T_object_demo, skill.object_cloud);
 }
 
 }  // namespace detail_adapt
