@@ -1,4 +1,5 @@
-// Neural descriptor field benchmarks, for the small (Z = H = 32) and the full-size (Z = H = 256) widths: encode
+// Neural descriptor field benchmarks, for the small (Z = H = 32), the shipped model's (data/models/ndf_mug_e2e,
+// Z = H = 64, on its own latent of the oracle's mug) and the full-size (Z = H = 256) widths: encode
 // (1000 points), descriptors (+ gradient, + Jacobian) for 500 queries, and NDF-OPTIMIZE with the neural field:
 // one warm-started Levenberg-Marquardt iteration, a warm start run to convergence, and a cold optimization
 // (500 queries, 10 random starts; LM, and L-BFGS for comparison on the small width).
@@ -18,6 +19,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace {
@@ -28,8 +30,11 @@ using nodtamp::descriptor::Points;
 using nodtamp::descriptor::neural::NdfField;
 
 const fs::path kSourceDir = fs::path(__FILE__).parent_path().parent_path();
+/// The model table1 --field neural plans with (C = Z = H = 64), on the oracle's mug cloud.
+const fs::path kShippedModel = fs::path(NODTAMP_SOURCE_DATA_DIR) / "models" / "ndf_mug_e2e.safetensors";
 
 fs::path variant_dir(const std::string& variant) {
+  if (variant == "shipped") return kSourceDir / "tests" / "data" / "ndf" / "small_dense";  // its cloud and queries
   if (variant == "full") {
     if (const char* env = std::getenv("NODTAMP_NDF_FULL_DIR"); env && *env) return env;
     if (const char* env = std::getenv("NODTAMP_SHARED_REFERENCE_DIR"); env && *env)
@@ -50,11 +55,14 @@ Fixture load(const std::string& variant) {
   const fs::path dir = variant_dir(variant);
   const auto io = nodtamp::io::SafetensorsFile::read(dir / "io.safetensors");
   Fixture f;
-  f.field = std::make_unique<NdfField>(NdfField::load(dir / "weights.safetensors"));
+  const bool shipped = variant == "shipped";
+  f.field = std::make_unique<NdfField>(NdfField::load(shipped ? kShippedModel : dir / "weights.safetensors"));
   f.cloud = io.matrix<double>("points", 1000, 3).transpose();
   f.queries = io.matrix<double>("queries", 500, 3).transpose();
-  f.z_probe = io.matrix<float>("z_probe", f.field->network().weights().latent_dim, 3);
   f.center = f.cloud.rowwise().mean();
+  // The shipped model's encoder is trained: its own latent of the oracle's mug is the meaningful one.
+  f.z_probe = shipped ? f.field->encode(f.cloud).latent
+                      : io.matrix<float>("z_probe", f.field->network().weights().latent_dim, 3);
   return f;
 }
 
@@ -93,9 +101,30 @@ void jacobian(benchmark::State& state, const std::string& variant) {
   state.counters["queries"] = static_cast<double>(f.queries.cols());
 }
 
+/// NdfField without gauss_newton_block: Levenberg-Marquardt then forms the D x 3M Jacobian in double and reads its
+/// blocks (the path before the fused products), measured beside the fused one in the same run.
+struct FormedJacobianField {
+  const NdfField* field;
+  using Shape = NdfField::Shape;
+  using Workspace = NdfField::Workspace;
+  Shape encode(const Points& cloud) const { return field->encode(cloud); }
+  Eigen::Index feature_dim() const { return field->feature_dim(); }
+  void forward(const Shape& shape, const Points& queries, Features& features, Workspace& ws) const {
+    field->forward(shape, queries, features, ws);
+  }
+  void backward(const Shape& shape, Workspace& ws, const Features& upstream, Points& grad) const {
+    field->backward(shape, ws, upstream, grad);
+  }
+  const Eigen::MatrixXd& jacobian(const Workspace& ws) const { return field->jacobian(ws); }
+};
+static_assert(nodtamp::descriptor::DescriptorFieldWithJacobian<FormedJacobianField>);
+static_assert(!nodtamp::descriptor::FieldWithGaussNewtonBlocks<FormedJacobianField>);
+
 /// kind: 0 = one warm-started LM iteration, 1 = warm start to convergence, 2 = cold (10 starts), 3 = cold L-BFGS.
-void optimization(benchmark::State& state, const std::string& variant, int kind) {
+/// fused: NdfField's gauss_newton_block (the default), else FormedJacobianField.
+void optimization(benchmark::State& state, const std::string& variant, int kind, bool fused) {
   const Fixture f = load(variant);
+  const FormedJacobianField formed{f.field.get()};
   const double rms = std::sqrt((f.cloud.colwise() - f.center).colwise().squaredNorm().mean());
   const auto shape = f.field->shape_from_latent(f.z_probe, f.center, rms);
   const Points X = nodtamp::descriptor::box_query_points(Eigen::Vector3d::Constant(0.04), 500, 21);
@@ -114,8 +143,9 @@ void optimization(benchmark::State& state, const std::string& variant, int kind)
   std::uint64_t seed = 0;
   for (auto _ : state) {
     settings.seed = seed++;
-    r = kind <= 1 ? nodtamp::optimize::optimize(*f.field, shape, X, z, settings, warm)
-                  : nodtamp::optimize::optimize(*f.field, shape, X, z, settings);
+    const std::optional<nodtamp::se3::Pose> start = kind <= 1 ? std::optional(warm) : std::nullopt;
+    r = fused ? nodtamp::optimize::optimize(*f.field, shape, X, z, settings, start)
+              : nodtamp::optimize::optimize(formed, shape, X, z, settings, start);
     benchmark::DoNotOptimize(r.world_T_local.data());
   }
   const auto d = nodtamp::se3::distance(r.world_T_local, T_star);
@@ -141,20 +171,26 @@ void register_both_kernels(const std::string& name, Function function, Args... a
 }
 
 const bool registered = [] {
-  for (const std::string variant : {"small", "full"}) {
-    if (!fs::exists(variant_dir(variant) / "weights.safetensors")) continue;
+  for (const std::string variant : {"small", "shipped", "full"}) {
+    if (!fs::exists(variant == "shipped" ? kShippedModel : variant_dir(variant) / "weights.safetensors")) continue;
     register_both_kernels("BM_NdfEncode1000/" + variant, encode, variant);
     register_both_kernels("BM_NdfDescriptors500/" + variant, descriptors, variant, false);
     register_both_kernels("BM_NdfDescriptorsAndGradient500/" + variant, descriptors, variant, true);
     register_both_kernels("BM_NdfDescriptorsAndJacobian500/" + variant, jacobian, variant);
-    benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmOneIteration500/" + variant).c_str(), optimization, variant, 0)
-        ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmToConvergence500/" + variant).c_str(), optimization, variant, 1)
-        ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("BM_NdfOptimizeCold500x10/" + variant).c_str(), optimization, variant, 2)
-        ->Unit(benchmark::kMillisecond);
+    for (const bool fused : {false, true}) {
+      const std::string lm = fused ? "/fused" : "/formed_jacobian";
+      benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmOneIteration500/" + variant + lm).c_str(), optimization,
+                                   variant, 0, fused)
+          ->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("BM_NdfOptimizeWarmToConvergence500/" + variant + lm).c_str(), optimization,
+                                   variant, 1, fused)
+          ->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("BM_NdfOptimizeCold500x10/" + variant + lm).c_str(), optimization, variant, 2,
+                                   fused)
+          ->Unit(benchmark::kMillisecond);
+    }
     if (variant == "small")
-      benchmark::RegisterBenchmark(("BM_NdfOptimizeColdLbfgs500x10/" + variant).c_str(), optimization, variant, 3)
+      benchmark::RegisterBenchmark(("BM_NdfOptimizeColdLbfgs500x10/" + variant).c_str(), optimization, variant, 3, true)
           ->Unit(benchmark::kMillisecond);
   }
   return true;

@@ -156,6 +156,52 @@ TEST(NdfField, JacobianTransposeTimesUpstreamEqualsBackward) {
   }
 }
 
+/// The fused Gauss-Newton products against the explicit Jacobian's block: gradient = J_i^T u and
+/// hessian = J_i^T diag(w) J_i, for random u and positive w, raw and normalized, and bad calls rejected.
+TEST(NdfField, GaussNewtonBlocksEqualTheProductsOfTheJacobian) {
+  const NdfField field = boosted_field();
+  const Scene scene = oracle_scene();
+  const auto shape = field.encode(scene.cloud);
+  const Points queries = scene.queries.leftCols(40);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> positive(0.1, 2.0);
+  for (const bool normalized : {true, false}) {
+    NdfField::Workspace ws;
+    Features f;
+    if (normalized) field.forward(shape, queries, f, ws);
+    else field.forward_raw(shape, queries, f, ws);
+    double gradient_error = 0.0, hessian_error = 0.0;
+    for (Eigen::Index i = 0; i < queries.cols(); ++i) {
+      const Eigen::VectorXd u = Eigen::VectorXd::NullaryExpr(field.feature_dim(), [&] { return normal(rng); });
+      const Eigen::VectorXd w = Eigen::VectorXd::NullaryExpr(field.feature_dim(), [&] { return positive(rng); });
+      Eigen::Vector3d g;
+      Eigen::Matrix3d M;
+      field.gauss_newton_block(ws, i, u, w, g, M);  // before jacobian(ws): the block does not need it
+      const Eigen::MatrixXd J = field.jacobian(ws).middleCols<3>(3 * i);
+      const Eigen::Vector3d g_expected = J.transpose() * u;
+      const Eigen::Matrix3d M_expected = J.transpose() * w.asDiagonal() * J;
+      gradient_error = std::max(gradient_error, (g - g_expected).norm() / g_expected.norm());
+      hessian_error = std::max(hessian_error, (M - M_expected).norm() / M_expected.norm());
+      EXPECT_EQ(M, M.transpose());
+    }
+    std::cout << "[gauss-newton] " << (normalized ? "normalized" : "raw") << ": gradient " << gradient_error
+              << ", hessian " << hessian_error << "\n";
+    EXPECT_LT(gradient_error, 1e-4) << (normalized ? "normalized" : "raw");
+    EXPECT_LT(hessian_error, 1e-4) << (normalized ? "normalized" : "raw");
+    Eigen::Vector3d g;
+    Eigen::Matrix3d M;
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(field.feature_dim());
+    EXPECT_THROW(field.gauss_newton_block(ws, queries.cols(), ones, ones, g, M), InvalidArgument);
+    EXPECT_THROW(field.gauss_newton_block(ws, 0, ones.head(3), ones, g, M), InvalidArgument);
+  }
+  NdfField::Workspace fresh;
+  Eigen::Vector3d g;
+  Eigen::Matrix3d M;
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(field.feature_dim());
+  EXPECT_THROW(field.gauss_newton_block(fresh, 0, ones, ones, g, M), InvalidArgument);
+}
+
 TEST(NdfField, JacobianMatchesFiniteDifferences) {
   const NdfField field = boosted_field();
   const Scene scene = oracle_scene();

@@ -9,6 +9,8 @@
 /// - FieldWithCenterHint: the field can say where the cloud's centre lies relative to the queries.
 /// - FieldWithSelectiveForward: the field can compute only some feature rows, and features without Jacobians
 ///   (the coarse stage and the cost-only evaluations of NDF-OPTIMIZE).
+/// - FieldWithGaussNewtonBlocks: the field gives the per-query Gauss-Newton products J_i^T u and J_i^T W J_i
+///   without writing out the D x 3M Jacobian (for a wide descriptor, forming J in double costs more than using it).
 
 #include <Eigen/Core>
 #include <concepts>
@@ -49,6 +51,17 @@ concept FieldWithSelectiveForward =
       // forward for the feature rows with row_weights(k) != 0 (a field may compute more rows; rows it skips are 0);
       // with jacobians = true, jacobian(workspace) is valid afterwards (0 in skipped rows), else it need not be.
       { field.forward_selected(shape, queries, features, workspace, row_weights, jacobians) } -> std::same_as<void>;
+    };
+
+template <class F>
+concept FieldWithGaussNewtonBlocks =
+    DescriptorFieldWithJacobian<F> &&
+    requires(const F& field, const typename F::Workspace& workspace, Eigen::Index query, const Eigen::VectorXd& upstream,
+             const Eigen::VectorXd& weight, Eigen::Vector3d& gradient, Eigen::Matrix3d& hessian) {
+      // For query `query` of the most recent forward on this workspace, with J_i = d f(x_i) / d x_i (D x 3) and
+      // upstream, weight of length D: gradient = J_i^T upstream, hessian = J_i^T diag(weight) J_i. Equal to the
+      // products with jacobian(workspace)'s block up to the field's arithmetic precision.
+      { field.gauss_newton_block(workspace, query, upstream, weight, gradient, hessian) } -> std::same_as<void>;
     };
 
 }  // namespace nodtamp::descriptor

@@ -214,29 +214,23 @@ struct Problem {
       field->forward_selected(*shape, world, features, workspace, feature_weight, true);  // skips unweighted rows
     else
       field->forward(*shape, world, features, workspace);
-    const Eigen::MatrixXd& jac = field->jacobian(workspace);
     *query_evaluations += local.cols();
     const Eigen::Index m = local.cols(), d = target.rows();
     Eigen::VectorXd drho(d), weight(d);
     Eval e;
     const double inv_m = 1.0 / static_cast<double>(m);
     Eigen::Matrix<double, 3, 6> A;
+    Eigen::Vector3d g3;
+    Eigen::Matrix3d M3;
+    const Eigen::MatrixXd* jac = nullptr;  // read only where the field does not give the products itself
+    if constexpr (!descriptor::FieldWithGaussNewtonBlocks<Field>) jac = &field->jacobian(workspace);
     for (Eigen::Index i = 0; i < m; ++i) {
       e.cost += residual_cost(i, &drho, &weight);
-      // g3 = J_i^T rho'(r_i), M3 = J_i^T W_i J_i, with J_i the D x 3 block (columns 3i..3i+2), no temporaries.
-      const double* c0 = jac.data() + 3 * i * d;
-      const double* c1 = c0 + d;
-      const double* c2 = c1 + d;
-      double g0 = 0, g1 = 0, g2 = 0, m00 = 0, m01 = 0, m02 = 0, m11 = 0, m12 = 0, m22 = 0;
-      for (Eigen::Index k = 0; k < d; ++k) {
-        const double a0 = c0[k], a1 = c1[k], a2 = c2[k], rk = drho(k), wk = weight(k);
-        g0 += a0 * rk, g1 += a1 * rk, g2 += a2 * rk;
-        m00 += wk * a0 * a0, m01 += wk * a0 * a1, m02 += wk * a0 * a2;
-        m11 += wk * a1 * a1, m12 += wk * a1 * a2, m22 += wk * a2 * a2;
-      }
-      const Eigen::Vector3d g3(g0, g1, g2);
-      Eigen::Matrix3d M3;
-      M3 << m00, m01, m02, m01, m11, m12, m02, m12, m22;
+      // g3 = J_i^T rho'(r_i), M3 = J_i^T W_i J_i, with J_i the D x 3 block of query i.
+      if constexpr (descriptor::FieldWithGaussNewtonBlocks<Field>)
+        field->gauss_newton_block(workspace, i, drho, weight, g3, M3);
+      else
+        jacobian_block_products(*jac, i, drho, weight, g3, M3);
       A = se3::action_jacobian(T, local.col(i));
       e.gradient.noalias() += A.transpose() * g3;
       e.hessian.noalias() += A.transpose() * (M3 * A);
@@ -245,6 +239,24 @@ struct Problem {
     e.gradient *= inv_m;
     e.hessian *= inv_m;
     return e;
+  }
+
+  /// g3 = J_i^T u, M3 = J_i^T diag(w) J_i from columns 3i..3i+2 of the D x 3M Jacobian, without temporaries.
+  static void jacobian_block_products(const Eigen::MatrixXd& jac, Eigen::Index i, const Eigen::VectorXd& u,
+                                      const Eigen::VectorXd& w, Eigen::Vector3d& g3, Eigen::Matrix3d& M3) {
+    const Eigen::Index d = jac.rows();
+    const double* c0 = jac.data() + 3 * i * d;
+    const double* c1 = c0 + d;
+    const double* c2 = c1 + d;
+    double g0 = 0, g1 = 0, g2 = 0, m00 = 0, m01 = 0, m02 = 0, m11 = 0, m12 = 0, m22 = 0;
+    for (Eigen::Index k = 0; k < d; ++k) {
+      const double a0 = c0[k], a1 = c1[k], a2 = c2[k], rk = u(k), wk = w(k);
+      g0 += a0 * rk, g1 += a1 * rk, g2 += a2 * rk;
+      m00 += wk * a0 * a0, m01 += wk * a0 * a1, m02 += wk * a0 * a2;
+      m11 += wk * a1 * a1, m12 += wk * a1 * a2, m22 += wk * a2 * a2;
+    }
+    g3 << g0, g1, g2;
+    M3 << m00, m01, m02, m01, m11, m12, m02, m12, m22;
   }
 
   /// cost only (features without Jacobians when the field can skip them).

@@ -310,7 +310,8 @@ struct AdaptedSkill {
   int anchor_passing = 0;
   bool anchor_passed = false;
   long long query_evaluations = 0;
-  double time_s = 0.0;
+  double time_s = 0.0;         ///< the whole adaptation
+  double anchor_time_s = 0.0;  ///< of which the cold anchor step (its starts, its prior retries and anchor_check)
 };
 
 /// Adapts `skill` (feature trajectory z, query points X_f in frame f) to an object encoded as `object_shape`.
@@ -463,6 +464,7 @@ AdaptedSkill adapt_skill(const Field& field, const typename Field::Shape& object
       T_z[anchor] = off_prior(r.world_T_local) ? previous : r.world_T_local;
     }
   }
+  out.anchor_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::size_t stride = static_cast<std::size_t>(settings.stride);
   for (std::size_t last = anchor; last + 1 <= last_optimized;) {  // forward from the anchor
     const std::size_t t = std::min(last + stride, last_optimized);

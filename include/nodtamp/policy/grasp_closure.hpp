@@ -67,7 +67,8 @@ struct GraspClosureSettings {
   /// object gripped farther off centre; world::ExecutorSettings::max_grasp_offset is 6 mm).
   double max_offset = 0.006;
   /// Move a passing pose by the offset, so that the fingers meet the span's middle. Off by default: a camera sees
-  /// one side of a thin handle, and the visible span's middle sits off the tube's axis.
+  /// one side of a thin handle, and the visible span's middle sits off the tube's axis. On with
+  /// use_learned_field_settings, whose passing grasps sat up to max_offset off that middle.
   bool centre = false;
   /// A pose whose pads enclose min_points or more but off centre (|offset| > max_offset) is moved along tool y by
   /// the offset and checked again there. A learned field can place a handle grasp 1-5 cm off along the closing

@@ -50,17 +50,29 @@ struct PolicySettings {
   std::uint64_t seed = 0;                 ///< every random draw derives from it (derive_seed)
 };
 
-/// Tunes `s` for a learned descriptor field (descriptor::neural::NdfField): a grasp candidate that passes the closure
-/// check is ranked when its matching cost is within 100x of the best optimum's (AdaptSettings::
-/// alternative_max_cost_ratio; 2 for the training-free field). A learned field's handle-grasp optimum can sit 1-5 cm
-/// beside the 5 mm handle tube across the closing direction, and the candidates the closure check centres on the tube
-/// cost 2-50x more (docs/neural.md): within 2x, the closure check would drop them and the fingers close beside the
-/// handle.
-/// The same field turns its handle grasps 30-40 degrees about the vertical, and the held mug swings into the cabinet:
-/// candidates take the demonstrated bearing (AdaptSettings::anchor_bearing_from_demonstration).
+/// Tunes `s` for a learned descriptor field (descriptor::neural::NdfField), as found on mug set 1 and reported on the
+/// test mugs (docs/neural.md, "The neural path tuned on its own"):
+/// - A grasp candidate that passes the closure check is ranked when its matching cost is within 100x of the best
+///   optimum's (AdaptSettings::alternative_max_cost_ratio; 2 for the training-free field). A learned field's
+///   handle-grasp optimum can sit 1-5 cm beside the 5 mm handle tube across the closing direction, and the candidates
+///   the closure check centres on the tube cost 2-50x more: within 2x, the closure check would drop them.
+/// - Candidates take the demonstrated bearing (AdaptSettings::anchor_bearing_from_demonstration): the same field
+///   turns its handle grasps 30-40 degrees about the vertical, and the held mug swings into the cabinet.
+/// - Passing grasps are moved onto the middle of the pads' span (GraspClosureSettings::centre): a learned field's
+///   grasp that closes can still sit up to max_offset (6 mm) off it, and with the visible side's bias that is past
+///   what the fingers forgive.
+/// - Fewer optimizations (with the training-free field's settings, adaptation took 95% of a 3 s TableClearHard plan):
+///   every 3rd warm-started step optimized (AdaptSettings::stride; the steps between follow the demonstration), and LM
+///   stopped at 0.1 mm / 0.1 mrad steps instead of 1 um / 1 urad, which the warm steps did not reach within their 15
+///   iterations. The cold contact step keeps its 30 random starts: with 8, 12 or 16, two handle grasps of 30
+///   TableClearHard trials on mug set 1 built on a wrong optimum.
 inline void use_learned_field_settings(PolicySettings& s) {
   s.adapt.alternative_max_cost_ratio = 100.0;
   s.adapt.anchor_bearing_from_demonstration = true;
+  s.grasp_closure.centre = true;
+  s.adapt.stride = 3;
+  s.adapt.first_step.step_tolerance = 1e-4;
+  s.adapt.next_steps.step_tolerance = 1e-4;
 }
 
 /// Throws InvalidArgument naming the field (prefixed by `where`) unless every group is usable.

@@ -512,12 +512,9 @@ class SkillSimulator {
             adapt_settings.anchor_check = [&object_cloud, &closure, keep_clear_of, bearing](const se3::Pose& world_T_tool) {
               const se3::Pose turned = bearing ? (*bearing)(world_T_tool) : world_T_tool;
               std::optional<se3::Pose> grasp = centred_grasp(object_cloud, turned, closure);
-              // Moved across onto the tube: its bearing changed with its origin.
-              if (grasp && bearing && (grasp->translation() - turned.translation()).norm() > 1e-9) {
-                const se3::Pose turned_again = (*bearing)(*grasp);
-                grasp = grasp_closure(object_cloud, turned_again, closure).closes ? std::optional<se3::Pose>(turned_again)
-                                                                                  : std::nullopt;
-              }
+              // Moved across onto the tube: its bearing changed with its origin, and the turned pads' span with it.
+              if (grasp && bearing && (grasp->translation() - turned.translation()).norm() > 1e-9)
+                grasp = centred_grasp(object_cloud, (*bearing)(*grasp), closure);
               if (grasp && keep_clear_of && !grasp_obstruction(*keep_clear_of, *grasp, closure).clear()) grasp.reset();
               return grasp;
             };
@@ -533,6 +530,13 @@ class SkillSimulator {
                        .first;
         }
         const AdaptedSkill& adapted = cached->second;
+        if (fresh) {
+          char cost[200];
+          std::snprintf(cost, sizeof cost, "%d optimizations, %lld query evaluations, %.0f ms (cold anchor step %.0f ms)",
+                        adapted.optimizations, adapted.query_evaluations, 1e3 * adapted.time_s,
+                        1e3 * adapted.anchor_time_s);
+          log.push_back("  " + skill.name + " adapted to '" + slot.object + "': " + cost);
+        }
         if (fresh && slot.grasp && !adapted.world_T_ee.empty()) {
           const se3::Pose& contact = adapted.world_T_ee[std::min(contact_index(view), adapted.world_T_ee.size() - 1)];
           char where[160];

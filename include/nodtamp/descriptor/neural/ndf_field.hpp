@@ -54,10 +54,13 @@ struct NdfWorkspace {
   MatrixXf relu, grad, grad_x, grad_t, grad_s;  // scratch
   // NdfField::jacobian's cache: computed on first request after a forward (mutable: the concept reads the
   // Jacobian from a const Workspace, and a plain forward should not pay for it).
-  mutable bool jacobian_valid = false;
+  mutable bool tangent_valid = false, jacobian_valid = false;
   mutable Eigen::MatrixXd jacobian;     // [D, 3M], columns 3i..3i+2 = d f(x_i) / d x_i
   mutable MatrixXf tangent;             // [D, 3M] raw-descriptor tangents, direction-major (column k M + i)
+  mutable MatrixXf block_jacobian, weighted_block;  // [D, 3] scratch of NdfField::gauss_newton_block
+  mutable VectorXf block_upstream, block_weight;    // [D]
   mutable MatrixXf tangent_relu, tangent_hidden;  // [H, 3M] scratch
+  mutable MatrixXf tangent_mask;                  // [H, M] scratch
   MatrixXf latent_cache, fc_in_position_cache;  // the last forward's Shape::latent and fc_in_position
 };
 
@@ -194,13 +197,79 @@ class NdfField {
   }
 
   /// J (D x 3M) for the last forward/forward_raw on `ws`: J(:, 3i+k) = d f(x_i) / d x_{i,k} (world frame), so
-  /// J_i^T u_i = backward(u)_i. Forward-mode through the decoder, batched over the 3M (query, axis) tangents:
-  /// da0 = [2 p_k, z e_k, 0], da1 = 10 (2 p_k w_sq + A e_k), per block dx' = dx + W1 ([h > 0] . W0 ([x > 0] . dx)),
-  /// then through the normalization df = (da - f <f, da>)/n (da/eps when the norm is clamped). Costs about three
-  /// forwards; computed on the first call after a forward and cached in the workspace.
+  /// J_i^T u_i = backward(u)_i. The raw tangents (raw_tangents), then through the normalization
+  /// df = (da - f <f, da>)/n (da/eps when the norm is clamped), times dp/dx = 10. Costs about three forwards;
+  /// computed on the first call after a forward and cached in the workspace.
   const Eigen::MatrixXd& jacobian(const Workspace& ws) const {
     if (ws.queries < 0) nodtamp::detail::fail("NDF field: jacobian called before forward on this workspace");
     if (ws.jacobian_valid) return ws.jacobian;
+    const MatrixXf& t = raw_tangents(ws);
+    const Eigen::Index m = ws.queries, d = feature_dim();
+    ws.jacobian.resize(d, 3 * m);
+    const double scale = kInputScale;  // dp/dx = 10 I
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const float n = ws.norm[i];
+      for (int k = 0; k < 3; ++k) {
+        auto dr = t.col(k * m + i);
+        auto out = ws.jacobian.col(3 * i + k);
+        if (!ws.normalized) {
+          out = dr.cast<double>() * scale;
+        } else if (n > kNormalizeEps) {
+          const float dot = ws.raw.col(i).dot(dr) / (n * n);
+          out = ((dr - ws.raw.col(i) * dot) / n).cast<double>() * scale;
+        } else {
+          out = (dr / kNormalizeEps).cast<double>() * scale;
+        }
+      }
+    }
+    ws.jacobian_valid = true;
+    return ws.jacobian;
+  }
+
+  /// gradient = J_i^T upstream and hessian = J_i^T diag(weight) J_i for query i of the last forward on `ws`,
+  /// J_i = jacobian(ws)'s columns 3i..3i+2, computed in float from the raw tangents without forming J: the same
+  /// normalization, applied to query i's three tangents only, then six and three dot products (vectorised by
+  /// Eigen). Agrees with the products of jacobian(ws) to float rounding (~1e-6 relative).
+  void gauss_newton_block(const Workspace& ws, Eigen::Index i, const Eigen::VectorXd& upstream,
+                          const Eigen::VectorXd& weight, Eigen::Vector3d& gradient, Eigen::Matrix3d& hessian) const {
+    if (ws.queries < 0) nodtamp::detail::fail("NDF field: gauss_newton_block called before forward on this workspace");
+    const Eigen::Index m = ws.queries, d = feature_dim();
+    if (i < 0 || i >= m)
+      nodtamp::detail::fail("NDF field: gauss_newton_block query " + std::to_string(i) + " outside the last forward's " +
+                            std::to_string(m) + " queries");
+    if (upstream.size() != d || weight.size() != d)
+      nodtamp::detail::fail("NDF field: gauss_newton_block needs upstream and weight of length " + std::to_string(d));
+    const MatrixXf& t = raw_tangents(ws);
+    MatrixXf& jb = ws.block_jacobian;
+    jb.resize(d, 3);
+    const float n = ws.norm[i];
+    for (int k = 0; k < 3; ++k) {
+      auto dr = t.col(k * m + i);
+      if (!ws.normalized) {
+        jb.col(k) = dr * kInputScale;
+      } else if (n > kNormalizeEps) {
+        const float dot = ws.raw.col(i).dot(dr) / (n * n);
+        jb.col(k) = (dr - ws.raw.col(i) * dot) * (kInputScale / n);
+      } else {
+        jb.col(k) = dr * (kInputScale / kNormalizeEps);
+      }
+    }
+    ws.block_upstream = upstream.cast<float>();
+    ws.block_weight = weight.cast<float>();
+    ws.weighted_block = ws.block_weight.asDiagonal() * jb;
+    for (int a = 0; a < 3; ++a) {
+      gradient(a) = static_cast<double>(jb.col(a).dot(ws.block_upstream));
+      for (int b = a; b < 3; ++b) hessian(a, b) = hessian(b, a) = static_cast<double>(jb.col(a).dot(ws.weighted_block.col(b)));
+    }
+  }
+
+  /// The raw descriptor's tangents (D x 3M, column k M + i: d raw(p_i) / d p_{i,k}, p the scaled query) of the last
+  /// forward on `ws`. Forward-mode through the decoder, batched over the 3M (query, axis) tangents:
+  /// da0 = [2 p_k, z e_k, 0], da1 = 2 p_k w_sq + A e_k, per block dx' = dx + W1 ([h > 0] . W0 ([x > 0] . dx)).
+  /// Cached in the workspace until the next forward.
+  const MatrixXf& raw_tangents(const Workspace& ws) const {
+    if (ws.queries < 0) nodtamp::detail::fail("NDF field: raw_tangents called before forward on this workspace");
+    if (ws.tangent_valid) return ws.tangent;
     const auto& w = net_.weights();
     const Eigen::Index m = ws.queries, h = w.decoder_hidden, z = w.latent_dim, d = feature_dim();
     MatrixXf& t = ws.tangent;  // column k m + i: tangent of the raw descriptor of query i along axis k (scaled p)
@@ -222,35 +291,19 @@ class NdfField {
       const auto& blk = w.decoder_blocks[static_cast<std::size_t>(b)];
       const auto x = ws.raw.middleRows(offset(b + 1), h);
       const auto& hb = ws.hidden[static_cast<std::size_t>(b)];
+      // The ReLU masks as 0/1 floats, made once per block and applied to the three axes' tangents.
+      ws.tangent_mask = (x.array() > 0.0f).cast<float>();
       for (int k = 0; k < 3; ++k)
-        relu.middleCols(k * m, m) = t.middleRows(offset(b + 1), h).middleCols(k * m, m).cwiseProduct(
-            (x.array() > 0.0f).cast<float>().matrix());
+        relu.middleCols(k * m, m) = t.middleRows(offset(b + 1), h).middleCols(k * m, m).cwiseProduct(ws.tangent_mask);
       simd::gemm(hidden, blk.fc_0, relu);
-      for (int k = 0; k < 3; ++k)
-        hidden.middleCols(k * m, m).array() *= (hb.array() > 0.0f).cast<float>();
+      ws.tangent_mask = (hb.array() > 0.0f).cast<float>();
+      for (int k = 0; k < 3; ++k) hidden.middleCols(k * m, m).array() *= ws.tangent_mask.array();
       auto next = t.middleRows(offset(b + 2), h);
       next = t.middleRows(offset(b + 1), h);
       simd::gemm_add(next, blk.fc_1, hidden);
     }
-    ws.jacobian.resize(d, 3 * m);
-    const double scale = kInputScale;  // dp/dx = 10 I
-    for (Eigen::Index i = 0; i < m; ++i) {
-      const float n = ws.norm[i];
-      for (int k = 0; k < 3; ++k) {
-        auto dr = t.col(k * m + i);
-        auto out = ws.jacobian.col(3 * i + k);
-        if (!ws.normalized) {
-          out = dr.cast<double>() * scale;
-        } else if (n > kNormalizeEps) {
-          const float dot = ws.raw.col(i).dot(dr) / (n * n);
-          out = ((dr - ws.raw.col(i) * dot) / n).cast<double>() * scale;
-        } else {
-          out = (dr / kNormalizeEps).cast<double>() * scale;
-        }
-      }
-    }
-    ws.jacobian_valid = true;
-    return ws.jacobian;
+    ws.tangent_valid = true;
+    return t;
   }
 
   /// Occupancy probabilities sigmoid(fc_out(leaky_relu(a6, 0.2))) of world-frame queries; `logits` if given.
@@ -308,7 +361,7 @@ class NdfField {
     ws.norm = ws.raw.colwise().norm().transpose().cwiseMax(kNormalizeEps);
     ws.latent_cache = shape.latent;
     ws.fc_in_position_cache = shape.fc_in_position;
-    ws.jacobian_valid = false;
+    ws.tangent_valid = ws.jacobian_valid = false;
     ws.queries = m;
   }
 
@@ -318,6 +371,7 @@ class NdfField {
 
 static_assert(DescriptorField<NdfField>, "NdfField must model descriptor::DescriptorField");
 static_assert(DescriptorFieldWithJacobian<NdfField>, "NdfField exposes per-query Jacobians (Levenberg-Marquardt)");
+static_assert(FieldWithGaussNewtonBlocks<NdfField>, "NdfField gives Levenberg-Marquardt its products without forming J");
 static_assert(ShapeWithExtent<NdfShape>, "NdfShape gives NDF-OPTIMIZE a centre and scale for its starts");
 
 }  // namespace nodtamp::descriptor::neural
