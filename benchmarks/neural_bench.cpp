@@ -44,6 +44,10 @@ fs::path variant_dir(const std::string& variant) {
   return kSourceDir / "tests" / "data" / "ndf" / variant;
 }
 
+fs::path weights_path(const std::string& variant) {
+  return variant == "shipped" ? kShippedModel : variant_dir(variant) / "weights.safetensors";
+}
+
 struct Fixture {
   std::unique_ptr<NdfField> field;
   Points cloud, queries;
@@ -56,7 +60,7 @@ Fixture load(const std::string& variant) {
   const auto io = nodtamp::io::SafetensorsFile::read(dir / "io.safetensors");
   Fixture f;
   const bool shipped = variant == "shipped";
-  f.field = std::make_unique<NdfField>(NdfField::load(shipped ? kShippedModel : dir / "weights.safetensors"));
+  f.field = std::make_unique<NdfField>(NdfField::load(weights_path(variant)));
   f.cloud = io.matrix<double>("points", 1000, 3).transpose();
   f.queries = io.matrix<double>("queries", 500, 3).transpose();
   f.center = f.cloud.rowwise().mean();
@@ -172,7 +176,7 @@ void register_both_kernels(const std::string& name, Function function, Args... a
 
 const bool registered = [] {
   for (const std::string variant : {"small", "shipped", "full"}) {
-    if (!fs::exists(variant == "shipped" ? kShippedModel : variant_dir(variant) / "weights.safetensors")) continue;
+    if (!fs::exists(weights_path(variant))) continue;
     register_both_kernels("BM_NdfEncode1000/" + variant, encode, variant);
     register_both_kernels("BM_NdfDescriptors500/" + variant, descriptors, variant, false);
     register_both_kernels("BM_NdfDescriptorsAndGradient500/" + variant, descriptors, variant, true);

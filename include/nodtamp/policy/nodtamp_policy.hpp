@@ -63,8 +63,8 @@ struct PolicySettings {
 ///   what the fingers forgive.
 /// - Fewer optimizations (with the training-free field's settings, adaptation took 95% of a 3 s TableClearHard plan):
 ///   every 3rd warm-started step optimized (AdaptSettings::stride; the steps between follow the demonstration), and LM
-///   stopped at 0.1 mm / 0.1 mrad steps instead of 1 um / 1 urad, which the warm steps did not reach within their 15
-///   iterations. The cold contact step keeps its 30 random starts: with 8, 12 or 16, two handle grasps of 30
+///   stopped at 0.1 mm / 0.1 mrad steps instead of 1 um / 1 urad, which most warm steps did not reach within their
+///   15 iterations. The cold contact step keeps its 30 random starts: with 8, 12 or 16, two handle grasps of 30
 ///   TableClearHard trials on mug set 1 built on a wrong optimum.
 inline void use_learned_field_settings(PolicySettings& s) {
   s.adapt.alternative_max_cost_ratio = 100.0;

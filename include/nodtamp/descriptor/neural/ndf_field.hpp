@@ -57,7 +57,7 @@ struct NdfWorkspace {
   mutable bool tangent_valid = false, jacobian_valid = false;
   mutable Eigen::MatrixXd jacobian;     // [D, 3M], columns 3i..3i+2 = d f(x_i) / d x_i
   mutable MatrixXf tangent;             // [D, 3M] raw-descriptor tangents, direction-major (column k M + i)
-  mutable MatrixXf block_jacobian, weighted_block;  // [D, 3] scratch of NdfField::gauss_newton_block
+  mutable MatrixXf block_jacobian, weighted_block;  // [D, 3] scratch of query_jacobian and gauss_newton_block
   mutable VectorXf block_upstream, block_weight;    // [D]
   mutable MatrixXf tangent_relu, tangent_hidden;  // [H, 3M] scratch
   mutable MatrixXf tangent_mask;                  // [H, M] scratch
@@ -197,30 +197,16 @@ class NdfField {
   }
 
   /// J (D x 3M) for the last forward/forward_raw on `ws`: J(:, 3i+k) = d f(x_i) / d x_{i,k} (world frame), so
-  /// J_i^T u_i = backward(u)_i. The raw tangents (raw_tangents), then through the normalization
-  /// df = (da - f <f, da>)/n (da/eps when the norm is clamped), times dp/dx = 10. Costs about three forwards;
-  /// computed on the first call after a forward and cached in the workspace.
+  /// J_i^T u_i = backward(u)_i: query_jacobian's blocks in double. Costs about three forwards; computed on the first
+  /// call after a forward and cached in the workspace.
   const Eigen::MatrixXd& jacobian(const Workspace& ws) const {
     if (ws.queries < 0) nodtamp::detail::fail("NDF field: jacobian called before forward on this workspace");
     if (ws.jacobian_valid) return ws.jacobian;
-    const MatrixXf& t = raw_tangents(ws);
-    const Eigen::Index m = ws.queries, d = feature_dim();
-    ws.jacobian.resize(d, 3 * m);
-    const double scale = kInputScale;  // dp/dx = 10 I
+    const Eigen::Index m = ws.queries;
+    ws.jacobian.resize(feature_dim(), 3 * m);
     for (Eigen::Index i = 0; i < m; ++i) {
-      const float n = ws.norm[i];
-      for (int k = 0; k < 3; ++k) {
-        auto dr = t.col(k * m + i);
-        auto out = ws.jacobian.col(3 * i + k);
-        if (!ws.normalized) {
-          out = dr.cast<double>() * scale;
-        } else if (n > kNormalizeEps) {
-          const float dot = ws.raw.col(i).dot(dr) / (n * n);
-          out = ((dr - ws.raw.col(i) * dot) / n).cast<double>() * scale;
-        } else {
-          out = (dr / kNormalizeEps).cast<double>() * scale;
-        }
-      }
+      query_jacobian(ws, i, ws.block_jacobian);
+      ws.jacobian.middleCols<3>(3 * i) = ws.block_jacobian.cast<double>();
     }
     ws.jacobian_valid = true;
     return ws.jacobian;
@@ -239,9 +225,24 @@ class NdfField {
                             std::to_string(m) + " queries");
     if (upstream.size() != d || weight.size() != d)
       nodtamp::detail::fail("NDF field: gauss_newton_block needs upstream and weight of length " + std::to_string(d));
-    const MatrixXf& t = raw_tangents(ws);
     MatrixXf& jb = ws.block_jacobian;
-    jb.resize(d, 3);
+    query_jacobian(ws, i, jb);
+    ws.block_upstream = upstream.cast<float>();
+    ws.block_weight = weight.cast<float>();
+    ws.weighted_block = ws.block_weight.asDiagonal() * jb;
+    for (int a = 0; a < 3; ++a) {
+      gradient(a) = static_cast<double>(jb.col(a).dot(ws.block_upstream));
+      for (int b = a; b < 3; ++b) hessian(a, b) = hessian(b, a) = static_cast<double>(jb.col(a).dot(ws.weighted_block.col(b)));
+    }
+  }
+
+  /// jb (D x 3, float) = d f(x_i) / d x_i for query i of the last forward on `ws`: its three raw tangents through
+  /// the normalization df = (da - f <f, da>)/n (da/eps when the norm is clamped; da itself for forward_raw), times
+  /// dp/dx = 10.
+  void query_jacobian(const Workspace& ws, Eigen::Index i, MatrixXf& jb) const {
+    const MatrixXf& t = raw_tangents(ws);
+    const Eigen::Index m = ws.queries;
+    jb.resize(feature_dim(), 3);
     const float n = ws.norm[i];
     for (int k = 0; k < 3; ++k) {
       auto dr = t.col(k * m + i);
@@ -253,13 +254,6 @@ class NdfField {
       } else {
         jb.col(k) = dr * (kInputScale / kNormalizeEps);
       }
-    }
-    ws.block_upstream = upstream.cast<float>();
-    ws.block_weight = weight.cast<float>();
-    ws.weighted_block = ws.block_weight.asDiagonal() * jb;
-    for (int a = 0; a < 3; ++a) {
-      gradient(a) = static_cast<double>(jb.col(a).dot(ws.block_upstream));
-      for (int b = a; b < 3; ++b) hessian(a, b) = hessian(b, a) = static_cast<double>(jb.col(a).dot(ws.weighted_block.col(b)));
     }
   }
 
